@@ -1,0 +1,154 @@
+//! Small geometry aliases and helpers shared by the domains: 3-vectors, rotations about lines, polygon
+//! normals. Everything is `f64`, metres and radians.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// A 3-vector of `f64` (a point or a direction, metres where it is a point).
+pub type Vec3 = Vector3<f64>;
+/// A 3x3 `f64` matrix (a rotation where it is used as one).
+pub type Mat3 = Matrix3<f64>;
+
+/// A rigid transform `b_from_a`: `p_b = rotation * p_a + translation`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rigid {
+    /// Rotation part.
+    pub rotation: Mat3,
+    /// Translation part, metres.
+    pub translation: Vec3,
+}
+
+impl Rigid {
+    /// The identity transform.
+    pub fn identity() -> Self {
+        Self {
+            rotation: Mat3::identity(),
+            translation: Vec3::zeros(),
+        }
+    }
+
+    /// Applies the transform to a point.
+    #[inline]
+    pub fn apply(&self, p: &Vec3) -> Vec3 {
+        self.rotation * p + self.translation
+    }
+
+    /// `self * other`: applies `other` first, then `self`.
+    #[inline]
+    pub fn compose(&self, other: &Rigid) -> Rigid {
+        Rigid {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
+    }
+
+    /// The inverse transform.
+    pub fn inverse(&self) -> Rigid {
+        let rt = self.rotation.transpose();
+        Rigid {
+            rotation: rt,
+            translation: -(rt * self.translation),
+        }
+    }
+
+    /// Row-major 4x4 homogeneous matrix.
+    pub fn to_homogeneous(&self) -> [f64; 16] {
+        let r = &self.rotation;
+        let t = &self.translation;
+        [
+            r[(0, 0)], r[(0, 1)], r[(0, 2)], t.x, //
+            r[(1, 0)], r[(1, 1)], r[(1, 2)], t.y, //
+            r[(2, 0)], r[(2, 1)], r[(2, 2)], t.z, //
+            0.0, 0.0, 0.0, 1.0,
+        ]
+    }
+}
+
+/// The cross-product matrix `[a]x`, so that `skew(a) * b == a.cross(&b)`.
+#[inline]
+pub fn skew(a: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Rotation by `angle` rad about the unit `axis` (right-hand rule), by Rodrigues' formula.
+pub fn rotation_about(axis: &Vec3, angle: f64) -> Mat3 {
+    let k = skew(axis);
+    let (s, c) = angle.sin_cos();
+    Mat3::identity() + k * s + k * k * (1.0 - c)
+}
+
+/// Rotation vector (axis times angle, rad) of a rotation matrix; robust near 0 and near pi.
+pub fn rotation_vector(r: &Mat3) -> Vec3 {
+    let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let w = Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let sin = w.norm();
+    let angle = sin.atan2(cos);
+    if sin > 1e-6 {
+        return w * (angle / sin);
+    }
+    if cos > 0.0 {
+        // Near identity: the first-order term is exact enough.
+        return w;
+    }
+    // Near pi: the axis is the dominant column of (R + I) / 2.
+    let b = (r + Mat3::identity()) * 0.5;
+    let mut col = 0;
+    for j in 1..3 {
+        if b[(j, j)] > b[(col, col)] {
+            col = j;
+        }
+    }
+    let mut axis = b.column(col).into_owned();
+    let n = axis.norm();
+    if n > 0.0 {
+        axis /= n;
+    }
+    if axis.dot(&w) < 0.0 {
+        axis = -axis;
+    }
+    axis * angle
+}
+
+/// Newell's normal of a closed polygon: its direction follows the right-hand rule of the vertex order and
+/// its length is twice the polygon's area. Works for non-convex polygons.
+pub fn newell_normal<'a>(points: impl Iterator<Item = &'a Vec3> + Clone) -> Vec3 {
+    let mut n = Vec3::zeros();
+    let mut it = points.clone().peekable();
+    let first = match it.peek() {
+        Some(p) => **p,
+        None => return n,
+    };
+    while let Some(p) = it.next() {
+        let q = it.peek().copied().copied().unwrap_or(first);
+        n.x += (p.y - q.y) * (p.z + q.z);
+        n.y += (p.z - q.z) * (p.x + q.x);
+        n.z += (p.x - q.x) * (p.y + q.y);
+    }
+    n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_vector_inverts_rotation_about() {
+        let axis = Vec3::new(1.0, 2.0, -0.5).normalize();
+        for &angle in &[0.0, 1e-9, 0.3, 2.0, 3.1, std::f64::consts::PI - 1e-9] {
+            let r = rotation_about(&axis, angle);
+            let w = rotation_vector(&r);
+            assert!((w - axis * angle).norm() < 1e-6, "angle {angle}: {w:?}");
+        }
+    }
+
+    #[test]
+    fn newell_normal_of_unit_square_is_twice_area_up() {
+        let sq = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let n = newell_normal(sq.iter());
+        assert!((n - Vec3::new(0.0, 0.0, 2.0)).norm() < 1e-12);
+    }
+}

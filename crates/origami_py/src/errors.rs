@@ -1,0 +1,59 @@
+//! The exception tree under `OrigamiError`, and the one exhaustive mapping from core errors to it.
+
+use origami_core::kinematics::KinematicsError as CoreKinematicsError;
+use origami_core::pattern::PatternError as CorePatternError;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyUserWarning, PyValueError};
+use pyo3::prelude::*;
+
+create_exception!(origami, OrigamiError, PyException, "Base class of every error raised by origami.");
+create_exception!(
+    origami,
+    PatternError,
+    OrigamiError,
+    "A pattern (FOLD data) is invalid. `element` ('vertex', 'edge', 'face', 'frame' or None) and `index` name the offending element."
+);
+create_exception!(origami, KinematicsError, OrigamiError, "A pattern cannot be used for kinematics (for example, it is not flat).");
+create_exception!(origami, OrigamiWarning, PyUserWarning, "Base class of every warning issued by origami.");
+create_exception!(origami, PatternWarning, OrigamiWarning, "A pattern loads, but something in it looks wrong (for example fold-angle signs that contradict M/V).");
+
+/// Converts a core error into the Python exception that represents it.
+pub trait ToPyErr {
+    /// The Python exception.
+    fn to_py(self) -> PyErr;
+}
+
+impl ToPyErr for CorePatternError {
+    fn to_py(self) -> PyErr {
+        let element = self.element();
+        let err = PatternError::new_err(self.to_string());
+        Python::attach(|py| {
+            let value = err.value(py);
+            // Attributes are a convenience: failing to set them must not hide the error itself.
+            let _ = value.setattr("element", element.map(|e| e.0));
+            let _ = value.setattr("index", element.map(|e| e.1));
+        });
+        err
+    }
+}
+
+impl ToPyErr for CoreKinematicsError {
+    fn to_py(self) -> PyErr {
+        match self {
+            CoreKinematicsError::NotFlat { .. } => KinematicsError::new_err(self.to_string()),
+            CoreKinematicsError::RootOutOfRange { .. }
+            | CoreKinematicsError::Length { .. }
+            | CoreKinematicsError::NonFinite { .. } => PyValueError::new_err(self.to_string()),
+        }
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("OrigamiError", py.get_type::<OrigamiError>())?;
+    m.add("PatternError", py.get_type::<PatternError>())?;
+    m.add("KinematicsError", py.get_type::<KinematicsError>())?;
+    m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
+    m.add("PatternWarning", py.get_type::<PatternWarning>())?;
+    Ok(())
+}

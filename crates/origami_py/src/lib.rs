@@ -1,0 +1,20 @@
+//! `origami._core`: the Python bindings of `origami_core`. This file only registers the domains.
+
+mod errors;
+mod json;
+mod kinematics;
+mod pattern;
+mod utils;
+
+use pyo3::prelude::*;
+
+/// The compiled core of the `origami` package. Use it through `origami`, not directly.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    utils::register(m)?;
+    pattern::register(m)?;
+    kinematics::register(m)?;
+    Ok(())
+}

@@ -1,0 +1,43 @@
+"""origami: a toolkit for robotic origami.
+
+Rigid tiles joined by compliant hinges, read from FOLD files and folded by tile-chain kinematics::
+
+    import origami
+    pat = origami.load_pattern("tetra4")                 # a bundled pattern, or a path to a .fold file
+    kin = origami.Kinematics(pat, root=0)
+    coords = kin.fold(pat.hinge_fold_angles)             # (V, 3) float64, metres
+
+Units are SI and angles radians. A fold angle is 0 when flat, positive for a valley, negative for a mountain.
+"""
+
+from origami._core import (
+    Kinematics,
+    KinematicsError,
+    OrigamiError,
+    OrigamiWarning,
+    Pattern,
+    PatternError,
+    PatternWarning,
+    __version__,
+    get_num_threads,
+    set_num_threads,
+)
+from origami.io import bundled_patterns, load_pattern, pattern_path, save_fold, write_obj
+
+__all__ = [
+    "Kinematics",
+    "KinematicsError",
+    "OrigamiError",
+    "OrigamiWarning",
+    "Pattern",
+    "PatternError",
+    "PatternWarning",
+    "__version__",
+    "bundled_patterns",
+    "get_num_threads",
+    "load_pattern",
+    "pattern_path",
+    "save_fold",
+    "set_num_threads",
+    "write_obj",
+]

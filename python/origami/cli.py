@@ -1,0 +1,134 @@
+"""The ``origami`` command line: ``origami fold`` and ``origami info``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from origami._core import Kinematics, OrigamiError, Pattern
+from origami.io import bundled_patterns, load_pattern, save_fold, write_obj
+
+__all__ = ["folded_fold", "main"]
+
+
+def folded_fold(pat: Pattern, angles: np.ndarray, coords: np.ndarray) -> dict:
+    """The pattern's FOLD dict with a ``foldedForm`` frame appended to ``file_frames``.
+
+    Parameters
+    ----------
+    angles : (H,) float64, rad
+    coords : (V, 3) float64, metres
+    """
+    fold = pat.to_fold()
+    edge_deg: list[float | None] = [None if np.isnan(a) else float(np.degrees(a)) for a in pat.edges_fold_angle]
+    for edge, a in zip(pat.hinge_edges, angles, strict=True):
+        edge_deg[int(edge)] = float(np.degrees(a))
+    frame = {
+        "frame_classes": ["foldedForm"],
+        "frame_attributes": ["3D"],
+        "frame_parent": pat.frame,
+        "frame_inherit": True,
+        "vertices_coords": (coords / pat.unit_scale_m).tolist(),
+        "edges_foldAngle": edge_deg,
+    }
+    fold.setdefault("file_frames", []).append(frame)
+    return fold
+
+
+def _summary_lines(pat: Pattern, kin: Kinematics, name: str) -> list[str]:
+    unit = f"{pat.unit!r}" + (" (no physical unit given: taken as metres)" if pat.unit_assumed else "")
+    kinds = {k: pat.hinge_kind.count(k) for k in ("free", "spring", "actuated") if k in pat.hinge_kind}
+    sensed = int((pat.hinge_sensor >= 0).sum())
+    return [
+        f"pattern   {name}",
+        f"unit      {unit}",
+        f"elements  {pat.n_vertices} vertices, {pat.n_edges} edges, {pat.n_faces} faces, "
+        f"{pat.n_tiles} tiles, {pat.n_hinges} hinges",
+        f"hinges    {', '.join(f'{n} {k}' for k, n in kinds.items()) or 'none'}; {sensed} sensed",
+        f"tree      root tile {kin.root}, {len(kin.roots)} component(s), {len(kin.loop_hinges)} loop hinge(s)",
+    ]
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    pat = load_pattern(args.pattern, frame=args.frame, strict=args.strict)
+    if not pat.is_flat:
+        print(f"pattern   {args.pattern} (not flat: a folded form)")
+        print(f"elements  {pat.n_vertices} vertices, {pat.n_faces} faces, {pat.n_hinges} hinges")
+        return 0
+    kin = Kinematics(pat, root=args.root)
+    print("\n".join(_summary_lines(pat, kin, args.pattern)))
+    return 0
+
+
+def _cmd_fold(args: argparse.Namespace) -> int:
+    pat = load_pattern(args.pattern, frame=args.frame, strict=args.strict)
+    kin = Kinematics(pat, root=args.root)
+    if args.angles_deg is not None:
+        angles = np.radians(np.array(args.angles_deg, dtype=np.float64))
+        if angles.shape != (pat.n_hinges,):
+            raise SystemExit(f"origami fold: --angles-deg has {angles.size} values, the pattern has "
+                             f"{pat.n_hinges} hinges")
+    else:
+        angles = pat.hinge_fold_angles * args.fraction
+    coords = kin.fold(angles)
+    residual = kin.closure_residual(angles)
+    stem = Path(args.pattern).name.removesuffix(".fold")
+    out = Path(args.out) if args.out else Path(f"{stem}_folded")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fold_path = save_fold(out.with_suffix(".fold"), folded_fold(pat, angles, coords))
+    obj_path = write_obj(out.with_suffix(".obj"), coords, pat.faces, comment=f"origami fold {stem}, metres")
+    lo, hi = coords.min(axis=0), coords.max(axis=0)
+    lines = _summary_lines(pat, kin, args.pattern)
+    deg = np.degrees(angles)
+    lines.append(f"angles    {deg.min():+.2f} .. {deg.max():+.2f} deg over {pat.n_hinges} hinges")
+    if residual.size:
+        rot = np.degrees(np.linalg.norm(residual[:, :3], axis=1)).max()
+        gap = np.linalg.norm(residual[:, 3:], axis=1).max() * 1e3
+        lines.append(f"closure   worst loop hinge: {rot:.3g} deg, {gap:.3g} mm")
+    lines.append("extent    " + " x ".join(f"{d * 1e3:.2f}" for d in hi - lo) + " mm")
+    lines.append(f"wrote     {fold_path} (foldedForm frame), {obj_path}")
+    print("\n".join(lines))
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="origami", description="Robotic origami toolkit.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    names = ", ".join(bundled_patterns())
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("pattern", help=f"a .fold file or a bundled pattern ({names})")
+        p.add_argument("--frame", type=int, default=0, help="FOLD frame to read (default 0)")
+        p.add_argument("--root", type=int, default=0, help="reference tile (default 0)")
+        p.add_argument("--strict", action="store_true", help="fold-angle sign contradictions are errors")
+
+    info = sub.add_parser("info", help="summarise a pattern")
+    common(info)
+    info.set_defaults(run=_cmd_info)
+
+    fold = sub.add_parser("fold", help="fold a pattern and write its folded form (FOLD + OBJ)")
+    common(fold)
+    fold.add_argument("--angles-deg", type=float, nargs="+", help="one fold angle per hinge, degrees")
+    fold.add_argument("--fraction", type=float, default=1.0,
+                      help="fold to this fraction of the file's edges_foldAngle (default 1)")
+    fold.add_argument("-o", "--out", help="output path without suffix (default <pattern>_folded)")
+    fold.set_defaults(run=_cmd_fold)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except (OrigamiError, FileNotFoundError, ValueError) as e:
+        print(f"origami {args.command}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -21,7 +21,13 @@ fn miura_fold(rows: usize, cols: usize) -> String {
     let mut faces = Vec::new();
     for j in 0..rows {
         for i in 0..cols {
-            faces.push(format!("[{},{},{},{}]", id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)));
+            faces.push(format!(
+                "[{},{},{},{}]",
+                id(i, j),
+                id(i + 1, j),
+                id(i + 1, j + 1),
+                id(i, j + 1)
+            ));
         }
     }
     format!(
@@ -32,7 +38,10 @@ fn miura_fold(rows: usize, cols: usize) -> String {
 }
 
 fn bundled(name: &str) -> String {
-    let path = format!("{}/../../python/origami/patterns/{name}.fold", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../../python/origami/patterns/{name}.fold",
+        env!("CARGO_MANIFEST_DIR")
+    );
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
@@ -47,7 +56,9 @@ fn patterns() -> Vec<(String, Pattern)> {
 }
 
 fn angles(n_hinges: usize, frames: usize) -> Vec<f64> {
-    (0..n_hinges * frames).map(|i| ((i * 7919) % 1000) as f64 * 1e-3 - 0.5).collect()
+    (0..n_hinges * frames)
+        .map(|i| ((i * 7919) % 1000) as f64 * 1e-3 - 0.5)
+        .collect()
 }
 
 fn single_frame(c: &mut Criterion) {
@@ -59,7 +70,10 @@ fn single_frame(c: &mut Criterion) {
         let mut scratch = kin.scratch();
         group.throughput(Throughput::Elements(kin.n_tiles() as u64));
         group.bench_function(BenchmarkId::from_parameter(&name), |b| {
-            b.iter(|| kin.fold_into(black_box(&a), &mut out, &mut scratch).expect("ok"))
+            b.iter(|| {
+                kin.fold_into(black_box(&a), &mut out, &mut scratch)
+                    .expect("ok")
+            })
         });
     }
     group.finish();
@@ -68,14 +82,18 @@ fn single_frame(c: &mut Criterion) {
 fn batch(c: &mut Criterion) {
     let mut group = c.benchmark_group("fold_batch_miura_100x100");
     group.sample_size(10);
-    let pat = Pattern::from_fold_str(&miura_fold(100, 100), &ParseOptions::default()).expect("valid");
+    let pat =
+        Pattern::from_fold_str(&miura_fold(100, 100), &ParseOptions::default()).expect("valid");
     let kin = Kinematics::new(&pat, 0).expect("flat");
     let frames = 64;
     let a = angles(kin.n_hinges(), frames);
     let mut out = vec![0.0; frames * 3 * kin.n_vertices()];
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
     for threads in [1, all] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         group.throughput(Throughput::Elements(frames as u64));
         group.bench_function(BenchmarkId::new("threads", threads), |b| {
             b.iter(|| pool.install(|| kin.fold_batch(frames, black_box(&a), &mut out).expect("ok")))

@@ -55,10 +55,22 @@ impl Rigid {
         let r = &self.rotation;
         let t = &self.translation;
         [
-            r[(0, 0)], r[(0, 1)], r[(0, 2)], t.x, //
-            r[(1, 0)], r[(1, 1)], r[(1, 2)], t.y, //
-            r[(2, 0)], r[(2, 1)], r[(2, 2)], t.z, //
-            0.0, 0.0, 0.0, 1.0,
+            r[(0, 0)],
+            r[(0, 1)],
+            r[(0, 2)],
+            t.x, //
+            r[(1, 0)],
+            r[(1, 1)],
+            r[(1, 2)],
+            t.y, //
+            r[(2, 0)],
+            r[(2, 1)],
+            r[(2, 2)],
+            t.z, //
+            0.0,
+            0.0,
+            0.0,
+            1.0,
         ]
     }
 }
@@ -79,7 +91,11 @@ pub fn rotation_about(axis: &Vec3, angle: f64) -> Mat3 {
 /// Rotation vector (axis times angle, rad) of a rotation matrix; robust near 0 and near pi.
 pub fn rotation_vector(r: &Mat3) -> Vec3 {
     let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let w = Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let w = Vec3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
     let sin = w.norm();
     let angle = sin.atan2(cos);
     if sin > 1e-6 {

@@ -6,15 +6,30 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 
-create_exception!(origami, OrigamiError, PyException, "Base class of every error raised by origami.");
+create_exception!(
+    origami,
+    OrigamiError,
+    PyException,
+    "Base class of every error raised by origami."
+);
 create_exception!(
     origami,
     PatternError,
     OrigamiError,
     "A pattern (FOLD data) is invalid. `element` ('vertex', 'edge', 'face', 'frame' or None) and `index` name the offending element."
 );
-create_exception!(origami, KinematicsError, OrigamiError, "A pattern cannot be used for kinematics (for example, it is not flat).");
-create_exception!(origami, OrigamiWarning, PyUserWarning, "Base class of every warning issued by origami.");
+create_exception!(
+    origami,
+    KinematicsError,
+    OrigamiError,
+    "A pattern cannot be used for kinematics (for example, it is not flat)."
+);
+create_exception!(
+    origami,
+    OrigamiWarning,
+    PyUserWarning,
+    "Base class of every warning issued by origami."
+);
 create_exception!(origami, PatternWarning, OrigamiWarning, "A pattern loads, but something in it looks wrong (for example fold-angle signs that contradict M/V).");
 
 /// Converts a core error into the Python exception that represents it.

@@ -67,11 +67,15 @@ impl Kinematics {
             None => PyArrayDyn::<f64>::zeros(py, out_shape, false),
         };
         {
-            let src = arr.as_slice().map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?;
-            let mut rw = result
-                .try_readwrite()
-                .map_err(|e| PyValueError::new_err(format!("out cannot be written (is it the input?): {e}")))?;
-            let dst = rw.as_slice_mut().map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
+            let src = arr
+                .as_slice()
+                .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?;
+            let mut rw = result.try_readwrite().map_err(|e| {
+                PyValueError::new_err(format!("out cannot be written (is it the input?): {e}"))
+            })?;
+            let dst = rw
+                .as_slice_mut()
+                .map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
             let kin = &*self.inner;
             let scratch = &self.scratch;
             without_gil(py, move || match frames {
@@ -102,7 +106,9 @@ impl Kinematics {
     #[pyo3(signature = (pattern, root=0))]
     fn new(py: Python<'_>, pattern: Bound<'_, Pattern>, root: usize) -> PyResult<Self> {
         let core = pattern.get().inner.clone();
-        let inner = py.detach(|| CoreKinematics::new(&core, root)).map_err(ToPyErr::to_py)?;
+        let inner = py
+            .detach(|| CoreKinematics::new(&core, root))
+            .map_err(ToPyErr::to_py)?;
         let scratch = Mutex::new(inner.scratch());
         Ok(Kinematics {
             inner: Arc::new(inner),
@@ -131,8 +137,10 @@ impl Kinematics {
     #[getter]
     fn tree<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let steps = self.inner.tree();
-        let flat: Vec<i64> =
-            steps.iter().flat_map(|s| [s.parent as i64, s.child as i64, s.hinge as i64]).collect();
+        let flat: Vec<i64> = steps
+            .iter()
+            .flat_map(|s| [s.parent as i64, s.child as i64, s.hinge as i64])
+            .collect();
         PyArray1::from_vec(py, flat).reshape([steps.len(), 3])
     }
     /// (n_tiles,) int64: the tiles in the order the BFS placed them.
@@ -196,7 +204,16 @@ impl Kinematics {
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (h, v) = (self.inner.n_hinges(), self.inner.n_vertices());
-        self.run(py, angles, "angles", &[h], &[v, 3], out, CoreKinematics::fold_into, CoreKinematics::fold_batch)
+        self.run(
+            py,
+            angles,
+            "angles",
+            &[h],
+            &[v, 3],
+            out,
+            CoreKinematics::fold_into,
+            CoreKinematics::fold_batch,
+        )
     }
 
     /// ``world_from_tile`` poses of the folded pattern.
@@ -216,12 +233,26 @@ impl Kinematics {
         angles: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        fn single(k: &CoreKinematics, a: &[f64], o: &mut [f64], s: &mut Scratch) -> Result<(), KinematicsError> {
+        fn single(
+            k: &CoreKinematics,
+            a: &[f64],
+            o: &mut [f64],
+            s: &mut Scratch,
+        ) -> Result<(), KinematicsError> {
             let _ = s;
             k.tile_poses_batch(1, a, o)
         }
         let (h, n) = (self.inner.n_hinges(), self.inner.n_tiles());
-        self.run(py, angles, "angles", &[h], &[n, 4, 4], out, single, CoreKinematics::tile_poses_batch)
+        self.run(
+            py,
+            angles,
+            "angles",
+            &[h],
+            &[n, 4, 4],
+            out,
+            single,
+            CoreKinematics::tile_poses_batch,
+        )
     }
 
     /// Signed fold angles measured from folded coordinates (the inverse of ``fold``).
@@ -241,11 +272,25 @@ impl Kinematics {
         coords: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        fn single(k: &CoreKinematics, c: &[f64], o: &mut [f64], _: &mut Scratch) -> Result<(), KinematicsError> {
+        fn single(
+            k: &CoreKinematics,
+            c: &[f64],
+            o: &mut [f64],
+            _: &mut Scratch,
+        ) -> Result<(), KinematicsError> {
             k.fold_angles_into(c, o)
         }
         let (h, v) = (self.inner.n_hinges(), self.inner.n_vertices());
-        self.run(py, coords, "coords", &[v, 3], &[h], out, single, CoreKinematics::fold_angles_batch)
+        self.run(
+            py,
+            coords,
+            "coords",
+            &[v, 3],
+            &[h],
+            out,
+            single,
+            CoreKinematics::fold_angles_batch,
+        )
     }
 
     /// How far fold angles are from a consistent rigid state, for every hinge outside the tree.

@@ -27,10 +27,15 @@ fn channel_or_minus_one(c: Option<u32>) -> i64 {
     c.map_or(-1, i64::from)
 }
 
-fn pairs<'py>(py: Python<'py>, rows: impl ExactSizeIterator<Item = [usize; 2]>) -> Bound<'py, PyArray2<i64>> {
+fn pairs<'py>(
+    py: Python<'py>,
+    rows: impl ExactSizeIterator<Item = [usize; 2]>,
+) -> Bound<'py, PyArray2<i64>> {
     let n = rows.len();
     let flat: Vec<i64> = rows.flat_map(|[a, b]| [a as i64, b as i64]).collect();
-    PyArray1::from_vec(py, flat).reshape([n, 2]).expect("2 values per row")
+    PyArray1::from_vec(py, flat)
+        .reshape([n, 2])
+        .expect("2 values per row")
 }
 
 #[pymethods]
@@ -52,15 +57,37 @@ impl Pattern {
     ///     Naming the offending vertex, edge, face or frame and the reason.
     #[staticmethod]
     #[pyo3(signature = (fold, *, frame=0, strict=false))]
-    fn from_fold(py: Python<'_>, fold: &Bound<'_, PyAny>, frame: usize, strict: bool) -> PyResult<Self> {
+    fn from_fold(
+        py: Python<'_>,
+        fold: &Bound<'_, PyAny>,
+        frame: usize,
+        strict: bool,
+    ) -> PyResult<Self> {
         let value = to_value(fold, "fold")?;
         let options = ParseOptions { frame, strict };
-        let inner = py.detach(|| CorePattern::from_fold_value(value, &options)).map_err(ToPyErr::to_py)?;
+        let inner = py
+            .detach(|| CorePattern::from_fold_value(value, &options))
+            .map_err(ToPyErr::to_py)?;
         for warning in inner.warnings() {
             let message = CString::new(warning.replace('\0', " ")).unwrap_or_default();
             PyErr::warn(py, &py.get_type::<PatternWarning>(), &message, 1)?;
         }
-        Ok(Pattern { inner: Arc::new(inner) })
+        Ok(Pattern {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// Fold angles measured from this pattern's own coordinates, for folded forms (no tree, no flatness
+    /// needed). At exactly +/-pi the sign follows the assignment.
+    ///
+    /// Returns
+    /// -------
+    /// (H,) float64, rad in [-pi, pi]
+    fn measured_fold_angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(
+            py,
+            origami_core::kinematics::measured_fold_angles(&self.inner),
+        )
     }
 
     /// The FOLD dict of this pattern, with every key it did not interpret unchanged.
@@ -96,8 +123,15 @@ impl Pattern {
     /// (V, 3) float64, metres: the flat coordinates (2D input has z = 0).
     #[getter]
     fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let flat: Vec<f64> = self.inner.vertices().iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-        PyArray1::from_vec(py, flat).reshape([self.inner.n_vertices(), 3]).expect("3 per vertex")
+        let flat: Vec<f64> = self
+            .inner
+            .vertices()
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
+        PyArray1::from_vec(py, flat)
+            .reshape([self.inner.n_vertices(), 3])
+            .expect("3 per vertex")
     }
     /// list[list[int]]: each face's vertices in the file's (counter-clockwise) order.
     #[getter]
@@ -112,17 +146,31 @@ impl Pattern {
     /// list[str]: each edge's FOLD assignment letter.
     #[getter]
     fn edges_assignment(&self) -> Vec<&'static str> {
-        self.inner.assignments().iter().map(|a| a.letter()).collect()
+        self.inner
+            .assignments()
+            .iter()
+            .map(|a| a.letter())
+            .collect()
     }
     /// (E,) float64, rad: ``edges_foldAngle``, NaN where null or missing.
     #[getter]
     fn edges_fold_angle<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.edge_fold_angles().iter().map(|a| nan_or(*a)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .edge_fold_angles()
+                .iter()
+                .map(|a| nan_or(*a))
+                .collect(),
+        )
     }
     /// (F,) int64: the tile of each face.
     #[getter]
     fn face_tiles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, self.inner.face_tiles().iter().map(|&t| t as i64).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner.face_tiles().iter().map(|&t| t as i64).collect(),
+        )
     }
     /// list[list[int]]: the faces of each tile, ascending.
     #[getter]
@@ -132,7 +180,10 @@ impl Pattern {
     /// (H,) int64: the FOLD edge index of each hinge.
     #[getter]
     fn hinge_edges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| h.edge as i64).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner.hinges().iter().map(|h| h.edge as i64).collect(),
+        )
     }
     /// (H, 2) int64: the two tiles of each hinge (the tile of the lower face first).
     #[getter]
@@ -152,7 +203,11 @@ impl Pattern {
     /// list[str]: each hinge's assignment letter (M, V, F or U).
     #[getter]
     fn hinge_assignment(&self) -> Vec<&'static str> {
-        self.inner.hinges().iter().map(|h| h.assignment.letter()).collect()
+        self.inner
+            .hinges()
+            .iter()
+            .map(|h| h.assignment.letter())
+            .collect()
     }
     /// (H,) float64, rad: each hinge's ``edges_foldAngle`` (0 where missing).
     #[getter]
@@ -162,12 +217,26 @@ impl Pattern {
     /// (H,) int64: sensor channel of each hinge, -1 where none (``edges_origami:sensor``).
     #[getter]
     fn hinge_sensor<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| channel_or_minus_one(h.sensor)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .hinges()
+                .iter()
+                .map(|h| channel_or_minus_one(h.sensor))
+                .collect(),
+        )
     }
     /// (H,) int64: actuator (PWM) channel of each hinge, -1 where none (``edges_origami:actuator``).
     #[getter]
     fn hinge_actuator<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| channel_or_minus_one(h.actuator)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .hinges()
+                .iter()
+                .map(|h| channel_or_minus_one(h.actuator))
+                .collect(),
+        )
     }
     /// list[str]: "free", "spring" or "actuated" for each hinge (``edges_origami:hinge``).
     #[getter]
@@ -177,35 +246,72 @@ impl Pattern {
     /// (H,) float64, N m/rad: hinge stiffness, NaN where not set.
     #[getter]
     fn hinge_stiffness<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| nan_or(h.stiffness)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .hinges()
+                .iter()
+                .map(|h| nan_or(h.stiffness))
+                .collect(),
+        )
     }
     /// (H,) float64, N m s/rad: hinge damping, NaN where not set.
     #[getter]
     fn hinge_damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| nan_or(h.damping)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .hinges()
+                .iter()
+                .map(|h| nan_or(h.damping))
+                .collect(),
+        )
     }
     /// (H,) float64, rad: hinge rest angle, NaN where not set.
     #[getter]
     fn hinge_rest_angle<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| nan_or(h.rest_angle)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .hinges()
+                .iter()
+                .map(|h| nan_or(h.rest_angle))
+                .collect(),
+        )
     }
     /// (H, 2) float64, rad: [min, max] fold-angle limits, NaN where not set.
     #[getter]
     fn hinge_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let h = self.inner.n_hinges();
-        let flat: Vec<f64> =
-            self.inner.hinges().iter().flat_map(|h| h.limits.unwrap_or([f64::NAN, f64::NAN])).collect();
-        PyArray1::from_vec(py, flat).reshape([h, 2]).expect("2 per hinge")
+        let flat: Vec<f64> = self
+            .inner
+            .hinges()
+            .iter()
+            .flat_map(|h| h.limits.unwrap_or([f64::NAN, f64::NAN]))
+            .collect();
+        PyArray1::from_vec(py, flat)
+            .reshape([h, 2])
+            .expect("2 per hinge")
     }
     /// (F,) float64, metres: ``faces_origami:thickness``, NaN where not set.
     #[getter]
     fn face_thickness<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.face_thickness().iter().map(|x| nan_or(*x)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner
+                .face_thickness()
+                .iter()
+                .map(|x| nan_or(*x))
+                .collect(),
+        )
     }
     /// (F,) float64, kg: ``faces_origami:mass``, NaN where not set.
     #[getter]
     fn face_mass<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.face_mass().iter().map(|x| nan_or(*x)).collect())
+        PyArray1::from_vec(
+            py,
+            self.inner.face_mass().iter().map(|x| nan_or(*x)).collect(),
+        )
     }
     /// str: the file's ``frame_unit`` ("unit" when missing).
     #[getter]

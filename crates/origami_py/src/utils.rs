@@ -31,7 +31,9 @@ fn set_num_threads(n: Option<usize>) -> PyResult<()> {
                 .map_err(|e| PyValueError::new_err(format!("cannot start {n} threads: {e}")))?,
         )),
     };
-    *POOL.write().map_err(|_| PyValueError::new_err("thread pool lock poisoned"))? = pool;
+    *POOL
+        .write()
+        .map_err(|_| PyValueError::new_err("thread pool lock poisoned"))? = pool;
     Ok(())
 }
 
@@ -45,7 +47,10 @@ fn get_num_threads() -> usize {
 }
 
 /// A C-contiguous float64 view of `obj`: zero-copy when it already is one, else converted by numpy.
-pub fn f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+pub fn f64_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
     if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
         if arr.is_c_contiguous() {
             return Ok(arr.readonly());
@@ -54,17 +59,27 @@ pub fn f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonl
     let np = obj.py().import("numpy")?;
     let converted = np
         .call_method1("ascontiguousarray", (obj, "float64"))
-        .map_err(|e| PyTypeError::new_err(format!("{name} must be a float64 array or convertible to one: {e}")))?;
+        .map_err(|e| {
+            PyTypeError::new_err(format!(
+                "{name} must be a float64 array or convertible to one: {e}"
+            ))
+        })?;
     Ok(converted.cast_into::<PyArrayDyn<f64>>()?.readonly())
 }
 
 /// Checks that an `out=` array has exactly `shape`, is float64, C-contiguous and writable.
-pub fn check_out<'py>(out: &Bound<'py, PyAny>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn check_out<'py>(
+    out: &Bound<'py, PyAny>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let arr = out
         .cast::<PyArrayDyn<f64>>()
         .map_err(|_| PyTypeError::new_err("out must be a float64 numpy array"))?;
     if arr.shape() != shape {
-        return Err(PyValueError::new_err(format!("out has shape {:?}, expected {shape:?}", arr.shape())));
+        return Err(PyValueError::new_err(format!(
+            "out has shape {:?}, expected {shape:?}",
+            arr.shape()
+        )));
     }
     if !arr.is_c_contiguous() {
         return Err(PyValueError::new_err("out must be C-contiguous"));

@@ -44,7 +44,11 @@ impl Kinematics {
 
     #[inline]
     fn write_vertices(&self, poses: &[Rigid], out: &mut [f64]) {
-        for ((o, p), &t) in out.chunks_exact_mut(3).zip(&self.flat).zip(&self.vertex_tile) {
+        for ((o, p), &t) in out
+            .chunks_exact_mut(3)
+            .zip(&self.flat)
+            .zip(&self.vertex_tile)
+        {
             let q = poses[t].apply(p);
             o.copy_from_slice(q.as_slice());
         }
@@ -53,7 +57,12 @@ impl Kinematics {
     /// `world_from_tile` for every tile, for one frame of fold angles.
     ///
     /// `angles`: (H,) rad. `poses`: (n_tiles,) output.
-    pub fn poses_into(&self, angles: &[f64], poses: &mut [Rigid], scratch: &mut Scratch) -> Result<(), KinematicsError> {
+    pub fn poses_into(
+        &self,
+        angles: &[f64],
+        poses: &mut [Rigid],
+        scratch: &mut Scratch,
+    ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
         check_len("poses (one per tile)", self.n_tiles, poses.len())?;
         self.compose(angles, &mut scratch.sincos, poses);
@@ -63,7 +72,12 @@ impl Kinematics {
     /// Vertex coordinates for one frame of fold angles, into a flat buffer.
     ///
     /// `angles`: (H,) rad. `out`: (V * 3,) metres, the world frame of the root tile.
-    pub fn fold_into(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) -> Result<(), KinematicsError> {
+    pub fn fold_into(
+        &self,
+        angles: &[f64],
+        out: &mut [f64],
+        scratch: &mut Scratch,
+    ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
         check_len("out (3 per vertex)", 3 * self.n_vertices, out.len())?;
         self.compose(angles, &mut scratch.sincos, &mut scratch.poses);
@@ -75,7 +89,10 @@ impl Kinematics {
     pub fn fold(&self, angles: &[f64]) -> Result<Vec<Vec3>, KinematicsError> {
         let mut flat = vec![0.0; 3 * self.n_vertices];
         self.fold_into(angles, &mut flat, &mut self.scratch())?;
-        Ok(flat.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
+        Ok(flat
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect())
     }
 
     /// `world_from_tile` for one frame: (H,) rad in, (n_tiles,) poses out.
@@ -88,7 +105,12 @@ impl Kinematics {
     /// Vertex coordinates for a batch of frames, on all threads of the current rayon pool.
     ///
     /// `frames`: T. `angles`: (T * H,) rad, row-major (T, H). `out`: (T * V * 3,) metres, row-major (T, V, 3).
-    pub fn fold_batch(&self, frames: usize, angles: &[f64], out: &mut [f64]) -> Result<(), KinematicsError> {
+    pub fn fold_batch(
+        &self,
+        frames: usize,
+        angles: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
         let row = 3 * self.n_vertices;
         self.check_angles(angles, Some(frames))?;
         check_len("out (T * V * 3)", frames * row, out.len())?;
@@ -111,7 +133,12 @@ impl Kinematics {
     /// `world_from_tile` for a batch of frames as row-major 4x4 matrices, on all threads.
     ///
     /// `frames`: T. `angles`: (T * H,) rad. `out`: (T * n_tiles * 16,), row-major (T, n_tiles, 4, 4).
-    pub fn tile_poses_batch(&self, frames: usize, angles: &[f64], out: &mut [f64]) -> Result<(), KinematicsError> {
+    pub fn tile_poses_batch(
+        &self,
+        frames: usize,
+        angles: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
         let row = 16 * self.n_tiles;
         self.check_angles(angles, Some(frames))?;
         check_len("out (T * n_tiles * 16)", frames * row, out.len())?;
@@ -134,10 +161,18 @@ impl Kinematics {
     }
 }
 
-pub(super) fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), KinematicsError> {
+pub(super) fn check_len(
+    what: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), KinematicsError> {
     if expected == found {
         Ok(())
     } else {
-        Err(KinematicsError::Length { what, expected, found })
+        Err(KinematicsError::Length {
+            what,
+            expected,
+            found,
+        })
     }
 }

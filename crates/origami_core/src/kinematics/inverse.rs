@@ -8,10 +8,53 @@ use rayon::prelude::*;
 use super::forward::{check_len, Scratch};
 use super::{Kinematics, KinematicsError};
 use crate::math::{newell_normal, rotation_vector, Vec3};
+use crate::pattern::{Assignment, Hinge, Pattern};
 
 /// Within this of +/-pi a measured fold angle takes its sign from the assignment: flat-folded faces give
 /// no sign of their own.
 const PI_SIGN_TOL: f64 = 1e-9;
+
+/// Signed fold angle between faces with (unnormalised) normals `na`, `nb` about `axis` (u to v as face a
+/// runs), rad in [-pi, pi]; `pi_sign` decides the sign at +/-pi.
+#[inline]
+fn dihedral(na: &Vec3, nb: &Vec3, axis: &Vec3, pi_sign: f64) -> f64 {
+    let angle = -na.cross(nb).dot(axis).atan2(na.dot(nb) * axis.norm());
+    // Near +/-pi the sine term is rounding noise, so the measured sign means nothing.
+    if PI - angle.abs() < PI_SIGN_TOL {
+        PI * pi_sign
+    } else {
+        angle
+    }
+}
+
+/// The sign a fold angle of exactly +/-pi takes for a hinge: V positive, M negative, else the file's sign.
+pub(super) fn pi_sign(h: &Hinge) -> f64 {
+    match h.assignment {
+        Assignment::Mountain => -1.0,
+        Assignment::Valley => 1.0,
+        _ if h.fold_angle < 0.0 => -1.0,
+        _ => 1.0,
+    }
+}
+
+/// Fold angles of a pattern's own coordinates (a folded form), (H,) rad. Needs no flat pattern and no tree.
+pub fn measured_fold_angles(pattern: &Pattern) -> Vec<f64> {
+    let vs = pattern.vertices();
+    let normal = |f: usize| newell_normal(pattern.faces()[f].iter().map(|&v| &vs[v]));
+    pattern
+        .hinges()
+        .iter()
+        .map(|h| {
+            let [u, v] = h.axis_vertices;
+            dihedral(
+                &normal(h.faces[0]),
+                &normal(h.faces[1]),
+                &(vs[v] - vs[u]),
+                pi_sign(h),
+            )
+        })
+        .collect()
+}
 
 impl Kinematics {
     /// Signed fold angles measured from folded vertex coordinates.
@@ -34,7 +77,12 @@ impl Kinematics {
     }
 
     /// [`Kinematics::fold_angles_into`] for a batch: `coords` (T * V * 3,), `out` (T * H,), on all threads.
-    pub fn fold_angles_batch(&self, frames: usize, coords: &[f64], out: &mut [f64]) -> Result<(), KinematicsError> {
+    pub fn fold_angles_batch(
+        &self,
+        frames: usize,
+        coords: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
         self.check_coords(coords, Some(frames))?;
         check_len("out (T * H)", frames * self.n_hinges, out.len())?;
         if self.n_hinges == 0 {
@@ -57,13 +105,7 @@ impl Kinematics {
             let [fa, fb] = self.hinge_faces[k];
             let (na, nb) = (normal(fa), normal(fb));
             let [u, v] = self.hinge_axis[k];
-            let axis = point(v) - point(u);
-            let angle = -na.cross(&nb).dot(&axis).atan2(na.dot(&nb) * axis.norm());
-            *o = if PI - angle.abs() < PI_SIGN_TOL {
-                PI * self.hinge_pi_sign[k]
-            } else {
-                angle
-            };
+            *o = dihedral(&na, &nb, &(point(v) - point(u)), self.hinge_pi_sign[k]);
         }
     }
 
@@ -80,13 +122,22 @@ impl Kinematics {
         scratch: &mut Scratch,
     ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
-        check_len("out (6 per loop hinge)", 6 * self.loop_hinges.len(), out.len())?;
+        check_len(
+            "out (6 per loop hinge)",
+            6 * self.loop_hinges.len(),
+            out.len(),
+        )?;
         self.residual(angles, out, scratch);
         Ok(())
     }
 
     /// [`Kinematics::closure_residual_into`] for a batch: `angles` (T * H,), `out` (T * L * 6,).
-    pub fn closure_residual_batch(&self, frames: usize, angles: &[f64], out: &mut [f64]) -> Result<(), KinematicsError> {
+    pub fn closure_residual_batch(
+        &self,
+        frames: usize,
+        angles: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), KinematicsError> {
         self.check_angles(angles, Some(frames))?;
         let row = 6 * self.loop_hinges.len();
         check_len("out (T * L * 6)", frames * row, out.len())?;

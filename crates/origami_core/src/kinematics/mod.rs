@@ -16,12 +16,13 @@
 
 mod forward;
 pub use forward::Scratch;
+pub use inverse::measured_fold_angles;
 mod inverse;
 
 use std::collections::VecDeque;
 
 use crate::math::{skew, Mat3, Rigid, Vec3};
-use crate::pattern::{Assignment, Pattern};
+use crate::pattern::Pattern;
 
 /// Errors of the kinematics domain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -92,7 +93,10 @@ impl Joint {
     /// A joint placing `tile_b` from `tile_a`, where `forward` says the hinge's face 0 is on `tile_a`.
     fn new(pattern: &Pattern, hinge: usize, forward: bool) -> Self {
         let h = &pattern.hinges()[hinge];
-        let (u, v) = (pattern.vertices()[h.axis_vertices[0]], pattern.vertices()[h.axis_vertices[1]]);
+        let (u, v) = (
+            pattern.vertices()[h.axis_vertices[0]],
+            pattern.vertices()[h.axis_vertices[1]],
+        );
         let axis = (v - u).normalize();
         let k = skew(&axis);
         Joint {
@@ -180,7 +184,11 @@ impl Kinematics {
                         in_tree[k] = true;
                         tile_parent[n] = Some(t);
                         tile_hinge[n] = Some(k);
-                        steps.push(TreeStep { parent: t, child: n, hinge: k });
+                        steps.push(TreeStep {
+                            parent: t,
+                            child: n,
+                            hinge: k,
+                        });
                         tile_order.push(n);
                         queue.push_back(n);
                     }
@@ -192,7 +200,10 @@ impl Kinematics {
             .map(|s| Joint::new(pattern, s.hinge, hinges[s.hinge].tiles[0] == s.parent))
             .collect();
         let loop_hinges: Vec<usize> = (0..hinges.len()).filter(|&k| !in_tree[k]).collect();
-        let loop_joints = loop_hinges.iter().map(|&k| Joint::new(pattern, k, true)).collect();
+        let loop_joints = loop_hinges
+            .iter()
+            .map(|&k| Joint::new(pattern, k, true))
+            .collect();
         let loop_tiles = loop_hinges.iter().map(|&k| hinges[k].tiles).collect();
         let loop_midpoints = loop_hinges
             .iter()
@@ -220,15 +231,7 @@ impl Kinematics {
                 *vt = root;
             }
         }
-        let hinge_pi_sign = hinges
-            .iter()
-            .map(|h| match h.assignment {
-                Assignment::Mountain => -1.0,
-                Assignment::Valley => 1.0,
-                _ if h.fold_angle < 0.0 => -1.0,
-                _ => 1.0,
-            })
-            .collect();
+        let hinge_pi_sign = hinges.iter().map(inverse::pi_sign).collect();
         Ok(Kinematics {
             n_vertices: pattern.n_vertices(),
             n_tiles,
@@ -296,21 +299,38 @@ impl Kinematics {
 
     /// Checks a batch of `frames` angle rows: length and finiteness.
     fn check_angles(&self, angles: &[f64], frames: Option<usize>) -> Result<(), KinematicsError> {
-        check_values(angles, self.n_hinges, frames, "angles (one per hinge)", "angle of hinge")
+        check_values(
+            angles,
+            self.n_hinges,
+            frames,
+            "angles (one per hinge)",
+            "angle of hinge",
+        )
     }
 
     /// Checks a batch of coordinate rows (3 values per vertex).
     fn check_coords(&self, coords: &[f64], frames: Option<usize>) -> Result<(), KinematicsError> {
-        check_values(coords, 3 * self.n_vertices, frames, "coords (3 per vertex)", "coordinate of vertex")
-            .map_err(|e| match e {
-                KinematicsError::NonFinite { what, index, frame, value } => KinematicsError::NonFinite {
-                    what,
-                    index: index / 3,
-                    frame,
-                    value,
-                },
-                other => other,
-            })
+        check_values(
+            coords,
+            3 * self.n_vertices,
+            frames,
+            "coords (3 per vertex)",
+            "coordinate of vertex",
+        )
+        .map_err(|e| match e {
+            KinematicsError::NonFinite {
+                what,
+                index,
+                frame,
+                value,
+            } => KinematicsError::NonFinite {
+                what,
+                index: index / 3,
+                frame,
+                value,
+            },
+            other => other,
+        })
     }
 }
 
@@ -330,7 +350,7 @@ fn check_values(
         });
     }
     if let Some((i, &value)) = values.iter().enumerate().find(|(_, a)| !a.is_finite()) {
-        let (frame, index) = if row == 0 { (0, i) } else { (i / row, i % row) };
+        let (frame, index) = i.checked_div(row).map_or((0, i), |f| (f, i % row));
         return Err(KinematicsError::NonFinite {
             what: item,
             index,

@@ -92,7 +92,10 @@ fn array<'a>(map: &'a Obj, key: &str) -> Result<Option<&'a [Value]>, PatternErro
     match map.get(key) {
         None => Ok(None),
         Some(Value::Array(a)) => Ok(Some(a)),
-        Some(other) => Err(field(key, format!("expected an array, found {}", kind(other)))),
+        Some(other) => Err(field(
+            key,
+            format!("expected an array, found {}", kind(other)),
+        )),
     }
 }
 
@@ -180,7 +183,19 @@ fn resolve_frame(doc: &Obj, frame: usize) -> Result<Obj, PatternError> {
     Ok(merged)
 }
 
-fn check_parallel_lengths(map: &Obj, nv: usize, ne: Option<usize>, nf: usize) -> Result<(), PatternError> {
+fn is_folded_form(map: &Obj) -> bool {
+    match map.get("frame_classes") {
+        Some(Value::Array(classes)) => classes.iter().any(|c| c.as_str() == Some("foldedForm")),
+        _ => false,
+    }
+}
+
+fn check_parallel_lengths(
+    map: &Obj,
+    nv: usize,
+    ne: Option<usize>,
+    nf: usize,
+) -> Result<(), PatternError> {
     for (key, value) in map.iter() {
         let Value::Array(a) = value else { continue };
         let (reference, expected) = if key.starts_with("vertices_") {
@@ -202,7 +217,10 @@ fn check_parallel_lengths(map: &Obj, nv: usize, ne: Option<usize>, nf: usize) ->
                 })
             }
             None if key != "edges_vertices" => {
-                return Err(field(key, "is given without edges_vertices, so its edges are undefined"))
+                return Err(field(
+                    key,
+                    "is given without edges_vertices, so its edges are undefined",
+                ))
             }
             _ => {}
         }
@@ -218,15 +236,24 @@ fn parse_vertices(map: &Obj, scale: f64) -> Result<(Vec<Vec3>, usize), PatternEr
     for (i, v) in raw.iter().enumerate() {
         let err = |reason: String| PatternError::Vertex { index: i, reason };
         let Value::Array(c) = v else {
-            return Err(err(format!("expected a coordinate array, found {}", kind(v))));
+            return Err(err(format!(
+                "expected a coordinate array, found {}",
+                kind(v)
+            )));
         };
         if !(c.len() == 2 || c.len() == 3) {
-            return Err(err(format!("has {} coordinates; FOLD vertices have 2 or 3", c.len())));
+            return Err(err(format!(
+                "has {} coordinates; FOLD vertices have 2 or 3",
+                c.len()
+            )));
         }
         if dims == 0 {
             dims = c.len();
         } else if c.len() != dims {
-            return Err(err(format!("has {} coordinates but vertex 0 has {dims}", c.len())));
+            return Err(err(format!(
+                "has {} coordinates but vertex 0 has {dims}",
+                c.len()
+            )));
         }
         let mut p = [0.0; 3];
         for (k, x) in c.iter().enumerate() {
@@ -246,16 +273,24 @@ fn parse_faces(map: &Obj, nv: usize) -> Result<Vec<Vec<usize>>, PatternError> {
     for (f, v) in raw.iter().enumerate() {
         let err = |reason: String| PatternError::Face { index: f, reason };
         let Value::Array(ids) = v else {
-            return Err(err(format!("expected an array of vertex indices, found {}", kind(v))));
+            return Err(err(format!(
+                "expected an array of vertex indices, found {}",
+                kind(v)
+            )));
         };
         if ids.len() < 3 {
-            return Err(err(format!("has {} vertices; a face needs at least 3", ids.len())));
+            return Err(err(format!(
+                "has {} vertices; a face needs at least 3",
+                ids.len()
+            )));
         }
         let mut face = Vec::with_capacity(ids.len());
         for x in ids {
             let i = index(x).map_err(|r| err(format!("vertex index: {r}")))?;
             if i >= nv {
-                return Err(err(format!("vertex index {i} is out of range ({nv} vertices)")));
+                return Err(err(format!(
+                    "vertex index {i} is out of range ({nv} vertices)"
+                )));
             }
             if face.contains(&i) {
                 return Err(err(format!("lists vertex {i} twice")));
@@ -277,13 +312,20 @@ fn parse_edges(map: &Obj, nv: usize) -> Result<Option<Vec<[usize; 2]>>, PatternE
         let err = |reason: String| PatternError::Edge { index: e, reason };
         let pair = match v {
             Value::Array(p) if p.len() == 2 => p,
-            _ => return Err(err(format!("expected a pair of vertex indices, found {}", kind(v)))),
+            _ => {
+                return Err(err(format!(
+                    "expected a pair of vertex indices, found {}",
+                    kind(v)
+                )))
+            }
         };
         let mut ends = [0usize; 2];
         for (k, x) in pair.iter().enumerate() {
             let i = index(x).map_err(|r| err(format!("vertex index: {r}")))?;
             if i >= nv {
-                return Err(err(format!("vertex index {i} is out of range ({nv} vertices)")));
+                return Err(err(format!(
+                    "vertex index {i} is out of range ({nv} vertices)"
+                )));
             }
             ends[k] = i;
         }
@@ -292,7 +334,10 @@ fn parse_edges(map: &Obj, nv: usize) -> Result<Option<Vec<[usize; 2]>>, PatternE
         }
         let key = (ends[0].min(ends[1]), ends[0].max(ends[1]));
         if let Some(other) = seen.insert(key, e) {
-            return Err(err(format!("duplicates edge {other} (vertices {} and {})", key.0, key.1)));
+            return Err(err(format!(
+                "duplicates edge {other} (vertices {} and {})",
+                key.0, key.1
+            )));
         }
         edges.push(ends);
     }
@@ -314,17 +359,25 @@ fn derive_edges(faces: &[Vec<usize>]) -> Vec<[usize; 2]> {
 }
 
 /// For each edge, the faces on it with the direction each runs along it (true: from `edge[0]` to `edge[1]`).
-fn edge_faces(faces: &[Vec<usize>], edges: &[[usize; 2]]) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
-    let lookup: HashMap<(usize, usize), usize> =
-        edges.iter().enumerate().map(|(e, &[a, b])| ((a.min(b), a.max(b)), e)).collect();
+fn edge_faces(
+    faces: &[Vec<usize>],
+    edges: &[[usize; 2]],
+) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
+    let lookup: HashMap<(usize, usize), usize> = edges
+        .iter()
+        .enumerate()
+        .map(|(e, &[a, b])| ((a.min(b), a.max(b)), e))
+        .collect();
     let mut out = vec![Vec::new(); edges.len()];
     for (f, face) in faces.iter().enumerate() {
         for (i, &u) in face.iter().enumerate() {
             let v = face[(i + 1) % face.len()];
-            let e = *lookup.get(&(u.min(v), u.max(v))).ok_or_else(|| PatternError::Face {
-                index: f,
-                reason: format!("side {u}-{v} is not an edge of edges_vertices"),
-            })?;
+            let e = *lookup
+                .get(&(u.min(v), u.max(v)))
+                .ok_or_else(|| PatternError::Face {
+                    index: f,
+                    reason: format!("side {u}-{v} is not an edge of edges_vertices"),
+                })?;
             let list: &mut Vec<(usize, bool)> = &mut out[e];
             if list.len() == 2 {
                 let others: Vec<usize> = list.iter().map(|x| x.0).collect();
@@ -350,16 +403,25 @@ fn parse_assignments(
     let Some(raw) = array(map, key)? else {
         let derived = edge_faces
             .iter()
-            .map(|f| if f.len() == 2 { Assignment::Unassigned } else { Assignment::Boundary })
+            .map(|f| {
+                if f.len() == 2 {
+                    Assignment::Unassigned
+                } else {
+                    Assignment::Boundary
+                }
+            })
             .collect();
         return Ok((derived, true));
     };
     let mut out = Vec::with_capacity(raw.len());
     for (e, v) in raw.iter().enumerate() {
-        let a = v.as_str().and_then(Assignment::from_letter).ok_or_else(|| PatternError::Edge {
-            index: e,
-            reason: format!("{key} is {v}; expected one of B, M, V, F, U, C, J"),
-        })?;
+        let a = v
+            .as_str()
+            .and_then(Assignment::from_letter)
+            .ok_or_else(|| PatternError::Edge {
+                index: e,
+                reason: format!("{key} is {v}; expected one of B, M, V, F, U, C, J"),
+            })?;
         out.push(a);
     }
     Ok((out, false))
@@ -367,7 +429,10 @@ fn parse_assignments(
 
 /// The fold-angle array and whether it came from the legacy `edges_foldAngles` key.
 fn parse_fold_angles(map: &Obj, ne: usize) -> Result<(Vec<Option<f64>>, bool), PatternError> {
-    let (key, legacy) = match (map.contains_key("edges_foldAngle"), map.contains_key("edges_foldAngles")) {
+    let (key, legacy) = match (
+        map.contains_key("edges_foldAngle"),
+        map.contains_key("edges_foldAngles"),
+    ) {
         (true, true) => {
             return Err(field(
                 "edges_foldAngles",
@@ -386,7 +451,10 @@ fn parse_fold_angles(map: &Obj, ne: usize) -> Result<(Vec<Option<f64>>, bool), P
             out.push(None);
             continue;
         }
-        let deg = finite(v).map_err(|r| PatternError::Edge { index: e, reason: format!("{key} {r}") })?;
+        let deg = finite(v).map_err(|r| PatternError::Edge {
+            index: e,
+            reason: format!("{key} {r}"),
+        })?;
         if !(-180.0..=180.0).contains(&deg) {
             return Err(PatternError::Edge {
                 index: e,
@@ -399,7 +467,11 @@ fn parse_fold_angles(map: &Obj, ne: usize) -> Result<(Vec<Option<f64>>, bool), P
 }
 
 /// Union-find over faces welded by `J` edges; tiles numbered by their lowest face.
-fn weld_tiles(nf: usize, edges: &[[usize; 2]], welds: &[(usize, usize)]) -> (Vec<usize>, Vec<Vec<usize>>) {
+fn weld_tiles(
+    nf: usize,
+    edges: &[[usize; 2]],
+    welds: &[(usize, usize)],
+) -> (Vec<usize>, Vec<Vec<usize>>) {
     let _ = edges;
     let mut parent: Vec<usize> = (0..nf).collect();
     fn find(parent: &mut [usize], mut x: usize) -> usize {
@@ -458,7 +530,9 @@ fn per_entry<T>(
             if v.is_null() {
                 Ok(None)
             } else {
-                parse(v).map(Some).map_err(|r| element(i, format!("{key} {r}")))
+                parse(v)
+                    .map(Some)
+                    .map_err(|r| element(i, format!("{key} {r}")))
             }
         })
         .collect()
@@ -502,11 +576,18 @@ fn limits_deg(v: &Value) -> Result<[f64; 2], String> {
             let lo = angle_deg(&p[0]).map_err(|r| format!("min {r}"))?;
             let hi = angle_deg(&p[1]).map_err(|r| format!("max {r}"))?;
             if lo > hi {
-                return Err(format!("min {} deg exceeds max {} deg", lo.to_degrees(), hi.to_degrees()));
+                return Err(format!(
+                    "min {} deg exceeds max {} deg",
+                    lo.to_degrees(),
+                    hi.to_degrees()
+                ));
             }
             Ok([lo, hi])
         }
-        other => Err(format!("expected [min, max] in degrees, found {}", kind(other))),
+        other => Err(format!(
+            "expected [min, max] in degrees, found {}",
+            kind(other)
+        )),
     }
 }
 
@@ -588,14 +669,18 @@ impl Pattern {
     /// assert!((pat.vertices()[1].x - 0.01).abs() < 1e-15); // metres
     /// ```
     pub fn from_fold_str(text: &str, options: &ParseOptions) -> Result<Self, PatternError> {
-        let value: Value = serde_json::from_str(text).map_err(|e| PatternError::Json(e.to_string()))?;
+        let value: Value =
+            serde_json::from_str(text).map_err(|e| PatternError::Json(e.to_string()))?;
         Self::from_fold_value(value, options)
     }
 
     /// Reads a FOLD document from a parsed JSON value.
     pub fn from_fold_value(document: Value, options: &ParseOptions) -> Result<Self, PatternError> {
         let Value::Object(document) = document else {
-            return Err(field("(document)", format!("a FOLD file is a JSON object, found {}", kind(&document))));
+            return Err(field(
+                "(document)",
+                format!("a FOLD file is a JSON object, found {}", kind(&document)),
+            ));
         };
         let map = resolve_frame(&document, options.frame)?;
         check_known_namespace(&map)?;
@@ -608,12 +693,20 @@ impl Pattern {
             },
             Some(Value::String(name)) => Unit {
                 metres: unit_metres(name).ok_or_else(|| {
-                    field("frame_unit", format!("{name:?} is not a FOLD unit (unit, m, cm, mm, um, nm, in, pt)"))
+                    field(
+                        "frame_unit",
+                        format!("{name:?} is not a FOLD unit (unit, m, cm, mm, um, nm, in, pt)"),
+                    )
                 })?,
                 assumed: name == "unit",
                 name: name.clone(),
             },
-            Some(other) => return Err(field("frame_unit", format!("expected a string, found {}", kind(other)))),
+            Some(other) => {
+                return Err(field(
+                    "frame_unit",
+                    format!("expected a string, found {}", kind(other)),
+                ))
+            }
         };
 
         let nv = array(&map, "vertices_coords")?.map_or(0, <[Value]>::len);
@@ -622,7 +715,10 @@ impl Pattern {
         check_parallel_lengths(&map, nv, ne_given, nf)?;
 
         let (vertices, dims) = parse_vertices(&map, unit.metres)?;
-        check_duplicate_vertices(&vertices)?;
+        // Folded states legitimately stack vertices (a flat fold puts corners on top of each other).
+        if !is_folded_form(&map) {
+            check_duplicate_vertices(&vertices)?;
+        }
         let faces = parse_faces(&map, nv)?;
         let given = parse_edges(&map, nv)?;
         let edges_derived = given.is_none();
@@ -693,7 +789,9 @@ impl Pattern {
             ] {
                 if let Some(c) = ch {
                     if let Some(other) = owner.insert(c, e) {
-                        return Err(err(format!("{what} channel {c} is also used by edge {other}")));
+                        return Err(err(format!(
+                            "{what} channel {c} is also used by edge {other}"
+                        )));
                     }
                 }
             }
@@ -704,16 +802,24 @@ impl Pattern {
             });
             match (kind, fields.actuator[e]) {
                 (HingeKind::Actuated, None) => {
-                    return Err(err("is an actuated hinge without edges_origami:actuator".into()))
+                    return Err(err(
+                        "is an actuated hinge without edges_origami:actuator".into()
+                    ))
                 }
                 (k @ (HingeKind::Free | HingeKind::Spring), Some(c)) => {
-                    return Err(err(format!("is a {} hinge but has actuator channel {c}", k.name())))
+                    return Err(err(format!(
+                        "is a {} hinge but has actuator channel {c}",
+                        k.name()
+                    )))
                 }
                 _ => {}
             }
             let fold_angle = edge_fold_angles[e].unwrap_or(0.0);
             if let Some([lo, hi]) = fields.limits[e] {
-                for (what, x) in [("edges_foldAngle", Some(fold_angle)), ("edges_origami:restAngle", fields.rest[e])] {
+                for (what, x) in [
+                    ("edges_foldAngle", Some(fold_angle)),
+                    ("edges_origami:restAngle", fields.rest[e]),
+                ] {
                     if let Some(x) = x {
                         if x < lo - 1e-12 || x > hi + 1e-12 {
                             return Err(err(format!(
@@ -748,7 +854,10 @@ impl Pattern {
                 if let Some(key) = fields.any_set(e) {
                     return Err(PatternError::Edge {
                         index: e,
-                        reason: format!("{key} is set but the edge is not a hinge (assignment {})", assignments[e].letter()),
+                        reason: format!(
+                            "{key} is set but the edge is not a hinge (assignment {})",
+                            assignments[e].letter()
+                        ),
                     });
                 }
             }
@@ -776,27 +885,29 @@ impl Pattern {
                 fmt_deg(edge_fold_angles[first].unwrap_or(0.0))
             );
             if options.strict {
-                return Err(PatternError::Edge { index: first, reason: message });
+                return Err(PatternError::Edge {
+                    index: first,
+                    reason: message,
+                });
             }
             warnings.push(message);
         }
 
-        let face_thickness = per_entry(&map, FACE_FIELDS[0], nf, positive, |index, reason| PatternError::Face {
-            index,
-            reason,
+        let face_thickness = per_entry(&map, FACE_FIELDS[0], nf, positive, |index, reason| {
+            PatternError::Face { index, reason }
         })?
         .into_iter()
         .map(|t| t.map(|t| t * unit.metres))
         .collect();
-        let face_mass = per_entry(&map, FACE_FIELDS[1], nf, positive, |index, reason| PatternError::Face {
-            index,
-            reason,
+        let face_mass = per_entry(&map, FACE_FIELDS[1], nf, positive, |index, reason| {
+            PatternError::Face { index, reason }
         })?;
 
         let tile_vertices = tile_faces
             .iter()
             .map(|fs| {
-                let mut vs: Vec<usize> = fs.iter().flat_map(|&f| faces[f].iter().copied()).collect();
+                let mut vs: Vec<usize> =
+                    fs.iter().flat_map(|&f| faces[f].iter().copied()).collect();
                 vs.sort_unstable();
                 vs.dedup();
                 vs
@@ -808,10 +919,16 @@ impl Pattern {
         let mut updates = Vec::new();
         let edge_array = |f: &dyn Fn(usize) -> Value| Value::Array((0..ne).map(f).collect());
         if edges_derived {
-            updates.push(("edges_vertices".into(), Some(edge_array(&|e| serde_json::json!(edges[e])))));
+            updates.push((
+                "edges_vertices".into(),
+                Some(edge_array(&|e| serde_json::json!(edges[e]))),
+            ));
         }
         if assignments_derived {
-            updates.push(("edges_assignment".into(), Some(edge_array(&|e| assignments[e].letter().into()))));
+            updates.push((
+                "edges_assignment".into(),
+                Some(edge_array(&|e| assignments[e].letter().into())),
+            ));
         }
         if legacy {
             updates.push(("edges_foldAngles".into(), None));
@@ -826,7 +943,10 @@ impl Pattern {
             edges,
             assignments,
             edge_fold_angles,
-            edge_faces: directed.iter().map(|on| on.iter().map(|x| x.0).collect()).collect(),
+            edge_faces: directed
+                .iter()
+                .map(|on| on.iter().map(|x| x.0).collect())
+                .collect(),
             face_tile,
             tile_faces,
             tile_vertices,
@@ -886,5 +1006,8 @@ fn flat_normal(vertices: &[Vec3], faces: &[Vec<usize>]) -> Option<Vec3> {
         hi = hi.sup(v);
     }
     let tol = FLAT_TOL * (hi - lo).norm();
-    vertices.iter().all(|v| (v - origin).dot(&n).abs() <= tol).then_some(n)
+    vertices
+        .iter()
+        .all(|v| (v - origin).dot(&n).abs() <= tol)
+        .then_some(n)
 }

@@ -21,7 +21,8 @@ pub(super) fn check_face(
     let perimeter: f64 = (0..n).map(|i| (pts[(i + 1) % n] - pts[i]).norm()).sum();
     let normal = newell_normal(pts.iter());
     let area = normal.norm() * 0.5;
-    if !(area > REL_TOL * perimeter * perimeter) {
+    // Written so that a NaN area also fails.
+    if area.partial_cmp(&(REL_TOL * perimeter * perimeter)) != Some(std::cmp::Ordering::Greater) {
         return Err(err(format!("has zero area (vertices {face:?})")));
     }
     let nhat = normal / normal.norm();
@@ -112,7 +113,11 @@ pub(super) fn check_duplicate_vertices(vertices: &[Vec3]) -> Result<(), PatternE
 }
 
 fn any_perpendicular(n: &Vec3) -> Vec3 {
-    let helper = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let helper = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     n.cross(&helper).normalize()
 }
 

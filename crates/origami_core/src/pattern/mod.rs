@@ -10,9 +10,11 @@
 
 mod fold;
 mod geometry;
+#[cfg(test)]
+mod tests;
 
 use crate::math::Vec3;
-pub use fold::{NONFINITE_PREFIX, ParseOptions};
+pub use fold::{ParseOptions, NONFINITE_PREFIX};
 
 /// Errors found while reading or validating a pattern. Each names the offending element.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -82,7 +84,9 @@ impl PatternError {
             PatternError::Edge { index, .. } => Some(("edge", *index)),
             PatternError::Face { index, .. } => Some(("face", *index)),
             PatternError::Frame { index, .. } => Some(("frame", *index)),
-            PatternError::Json(_) | PatternError::Field { .. } | PatternError::Length { .. } => None,
+            PatternError::Json(_) | PatternError::Field { .. } | PatternError::Length { .. } => {
+                None
+            }
         }
     }
 }
@@ -136,7 +140,10 @@ impl Assignment {
 
     /// Whether an edge with this assignment between two faces is a hinge.
     pub fn is_crease(self) -> bool {
-        matches!(self, Self::Mountain | Self::Valley | Self::Flat | Self::Unassigned)
+        matches!(
+            self,
+            Self::Mountain | Self::Valley | Self::Flat | Self::Unassigned
+        )
     }
 }
 

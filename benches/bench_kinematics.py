@@ -1,0 +1,476 @@
+"""Forward kinematics timed three ways on the same tile trees: origami (Rust), numpy, and MuJoCo.
+
+Run as ``python benches/bench_kinematics.py [--quick] [--json PATH]``. Needs ``pip install mujoco`` (the
+``bench`` extra). Every method is checked against ``Kinematics.fold`` / ``Kinematics.tile_poses`` before it is
+timed. Times are medians of several repetitions of `time.perf_counter_ns`, after a warm-up.
+
+- ours: ``kin.fold`` on one frame (1 thread), and on a batch of T frames with 1 thread and with all threads,
+  always into preallocated ``out=`` arrays. ``kin.tile_poses`` on one frame is shown too, since it is what
+  MuJoCo's ``mj_kinematics`` computes (poses only, no vertices).
+- numpy: the same rule vectorised over the T frames and over all tiles of one BFS depth level at a time.
+- MuJoCo: one body per tile, nested as in ``kin.tree``, one hinge joint per tree step; ``mj_kinematics`` is
+  called once per frame from a Python loop (qpos copied in each frame), and also 200 times on a fixed qpos to
+  give the bare per-call cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import pathlib
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+import origami
+from origami.generate import miura_ori
+
+SEED = 20240611
+ANGLE_RANGE_RAD = 0.5
+ATOL_COORDS_M = 1e-12
+ATOL_MUJOCO = 1e-9
+MJ_PURE_CALLS = 200
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Timing
+# ----------------------------------------------------------------------------------------------------------
+
+
+def measure(fn: Callable[[], object], *, reps: int, min_rep_s: float) -> dict[str, Any]:
+    """Median wall time of one call of `fn`, in ns: warm up, pick a call count per repetition, repeat."""
+    fn()
+    fn()
+    t0 = time.perf_counter_ns()
+    fn()
+    one = max(time.perf_counter_ns() - t0, 1)
+    number = max(1, math.ceil(min_rep_s * 1e9 / one))
+    samples = []
+    for _ in range(reps):
+        t0 = time.perf_counter_ns()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter_ns() - t0) / number)
+    return {"median_ns": statistics.median(samples), "samples_ns": samples, "calls_per_rep": number}
+
+
+# ----------------------------------------------------------------------------------------------------------
+# numpy reference: level-by-level composition of the tile tree
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    """(n, 3) vectors -> (n, 3, 3) cross-product matrices."""
+    k = np.zeros((len(a), 3, 3))
+    k[:, 0, 1], k[:, 0, 2] = -a[:, 2], a[:, 1]
+    k[:, 1, 0], k[:, 1, 2] = a[:, 2], -a[:, 0]
+    k[:, 2, 0], k[:, 2, 1] = -a[:, 1], a[:, 0]
+    return k
+
+
+class NumpyKinematics:
+    """Forward kinematics of a tile tree in numpy, vectorised over frames and over each BFS depth level.
+
+    A tree step (parent, child, hinge) is the rotation by ``sign * angle`` about the unit hinge axis through
+    its first vertex p: ``R = I + sin K + (1 - cos) K^2`` (Rodrigues), ``t = p - R p``; then
+    ``world_from_child = world_from_parent @ (R, t)``. Poses are kept as (T, n_tiles, 3, 3) rotations and
+    (T, n_tiles, 3) translations.
+    """
+
+    def __init__(self, pat: origami.Pattern, kin: origami.Kinematics) -> None:
+        tree = np.asarray(kin.tree)
+        verts = np.asarray(pat.vertices, dtype=np.float64)
+        axis_uv = np.asarray(pat.hinge_axis_vertices)
+        hinge_tiles = np.asarray(pat.hinge_tiles)
+        parent, child, hinge = tree[:, 0], tree[:, 1], tree[:, 2]
+        u, v = axis_uv[hinge, 0], axis_uv[hinge, 1]
+        axis = verts[v] - verts[u]
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        self.n_tiles = kin.n_tiles
+        self.hinge = hinge
+        self.sign = np.where(hinge_tiles[hinge, 0] == parent, -1.0, 1.0)
+        self.k = _skew(axis)
+        self.k2 = self.k @ self.k
+        self.p = verts[u]
+        self.parent, self.child = parent, child
+        # BFS order: depths never decrease along kin.tree, so each level is a contiguous slice of steps.
+        depth = np.zeros(kin.n_tiles, dtype=np.int64)
+        for par, chi in zip(parent.tolist(), child.tolist(), strict=True):
+            depth[chi] = depth[par] + 1
+        step_depth = depth[child]
+        if np.any(np.diff(step_depth) < 0):
+            raise AssertionError("kin.tree is not in BFS (depth) order")
+        bounds = np.flatnonzero(np.diff(step_depth)) + 1
+        edges = [0, *bounds.tolist(), len(tree)]
+        self.levels = [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+        self.vertex_tiles = np.asarray(kin.vertex_tiles)
+        self.verts = verts
+
+    def poses(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, H) angles -> world_from_tile as (T, n_tiles, 3, 3) rotations and (T, n_tiles, 3) translations."""
+        frames = angles.shape[0]
+        theta = angles[:, self.hinge] * self.sign  # (T, S)
+        sin, omc = np.sin(theta), 1.0 - np.cos(theta)
+        rot = np.empty((frames, self.n_tiles, 3, 3))
+        rot[:] = np.eye(3)
+        trans = np.zeros((frames, self.n_tiles, 3))
+        for sl in self.levels:
+            r_loc = np.eye(3) + sin[:, sl, None, None] * self.k[sl] + omc[:, sl, None, None] * self.k2[sl]
+            t_loc = self.p[sl] - np.einsum("tnij,nj->tni", r_loc, self.p[sl])
+            r_par = rot[:, self.parent[sl]]
+            rot[:, self.child[sl]] = r_par @ r_loc
+            trans[:, self.child[sl]] = np.einsum("tnij,tnj->tni", r_par, t_loc) + trans[:, self.parent[sl]]
+        return rot, trans
+
+    def fold(self, angles: np.ndarray) -> np.ndarray:
+        """(T, H) angles -> (T, V, 3) folded vertex coordinates, metres."""
+        rot, trans = self.poses(angles)
+        vt = self.vertex_tiles
+        return np.einsum("tvij,vj->tvi", rot[:, vt], self.verts) + trans[:, vt]
+
+
+# ----------------------------------------------------------------------------------------------------------
+# MuJoCo model of the same tree
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+def mjcf_of_tree(pat: origami.Pattern, kin: origami.Kinematics) -> str:
+    """MJCF with one body per tile nested as in kin.tree, all body frames at the world origin when flat.
+
+    Each non-root body has one hinge joint through p = vertices[u] with axis -(v - u) when the parent holds
+    the hinge's orientation face (``hinge_tiles[h, 0] == parent``) and +(v - u) otherwise, so that
+    qpos = fold angle reproduces origami's parent_from_child. Bodies carry an explicit tiny inertial (no
+    geoms, no sites), so ``mj_kinematics`` does only the body and joint frames.
+    """
+    verts = np.asarray(pat.vertices, dtype=np.float64)
+    axis_uv = np.asarray(pat.hinge_axis_vertices)
+    hinge_tiles = np.asarray(pat.hinge_tiles)
+    children: dict[int, list[tuple[int, int]]] = {}
+    for par, chi, h in np.asarray(kin.tree).tolist():
+        children.setdefault(par, []).append((chi, h))
+    inertial = '<inertial pos="0 0 0" mass="0.001" diaginertia="1e-9 1e-9 1e-9"/>'
+    out = [
+        '<mujoco model="origami_tree">',
+        '  <compiler angle="radian" autolimits="true"/>',
+        '  <option><flag contact="disable" constraint="disable" gravity="disable"/></option>',
+        "  <worldbody>",
+    ]
+    # Iterative depth-first writer (the tree can be hundreds of levels deep).
+    stack: list[tuple[int, int, bool]] = [(int(r), -1, False) for r in reversed(np.asarray(kin.roots).tolist())]
+    parent_of: dict[int, int] = {int(r): -1 for r in np.asarray(kin.roots).tolist()}
+    while stack:
+        tile, hinge, closing = stack.pop()
+        if closing:
+            out.append("</body>")
+            continue
+        out.append(f'<body name="t{tile}" pos="0 0 0">')
+        if hinge >= 0:
+            u, v = axis_uv[hinge]
+            axis = verts[v] - verts[u]
+            if hinge_tiles[hinge, 0] == parent_of[tile]:
+                axis = -axis
+            p = verts[u]
+            out.append(
+                f'<joint name="h{hinge}" type="hinge" pos="{_f(p[0])} {_f(p[1])} {_f(p[2])}" '
+                f'axis="{_f(axis[0])} {_f(axis[1])} {_f(axis[2])}"/>'
+            )
+        out.append(inertial)
+        stack.append((tile, hinge, True))
+        for chi, h in reversed(children.get(tile, [])):
+            parent_of[chi] = tile
+            stack.append((chi, h, False))
+    out += ["  </worldbody>", "</mujoco>"]
+    return "\n".join(out)
+
+
+class MujocoTree:
+    """The compiled MuJoCo model of a tile tree plus the index maps to origami's tiles and hinges."""
+
+    def __init__(self, pat: origami.Pattern, kin: origami.Kinematics) -> None:
+        import mujoco
+
+        self.mujoco = mujoco
+        t0 = time.perf_counter()
+        self.xml = mjcf_of_tree(pat, kin)
+        t1 = time.perf_counter()
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        t2 = time.perf_counter()
+        self.build_s = {"xml_write": t1 - t0, "parse_compile": t2 - t1}
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        tree = np.asarray(kin.tree)
+        self.body_of_tile = np.array([m.body(f"t{k}").id for k in range(kin.n_tiles)])
+        tree_hinges = tree[:, 2]
+        self.qpos_adr = np.array([m.jnt_qposadr[m.joint(f"h{h}").id] for h in tree_hinges.tolist()])
+        self.tree_hinges = tree_hinges
+        if m.nq != len(tree_hinges) or m.nbody != kin.n_tiles + 1:
+            raise AssertionError(f"MuJoCo model has nq={m.nq}, nbody={m.nbody}")
+
+    def qpos_of(self, angles: np.ndarray) -> np.ndarray:
+        """(..., H) fold angles -> (..., nq) qpos in the model's joint order."""
+        q = np.zeros((*angles.shape[:-1], self.model.nq))
+        q[..., self.qpos_adr] = angles[..., self.tree_hinges]
+        return q
+
+    def kinematics(self, qpos: np.ndarray) -> None:
+        self.data.qpos[:] = qpos
+        self.mujoco.mj_kinematics(self.model, self.data)
+
+    def max_pose_error(self, kin: origami.Kinematics, angles: np.ndarray) -> tuple[float, float]:
+        """Largest |xpos - t| (m) and |xmat - R| over all tiles, against kin.tile_poses."""
+        self.kinematics(self.qpos_of(angles))
+        poses = kin.tile_poses(angles)
+        xpos = self.data.xpos[self.body_of_tile]
+        xmat = self.data.xmat[self.body_of_tile].reshape(-1, 3, 3)
+        return float(np.abs(xpos - poses[:, :3, 3]).max()), float(np.abs(xmat - poses[:, :3, :3]).max())
+
+
+# ----------------------------------------------------------------------------------------------------------
+# One pattern
+# ----------------------------------------------------------------------------------------------------------
+
+
+def bench_pattern(name: str, pat: origami.Pattern, frames: int, reps: int, min_rep_s: float) -> dict[str, Any]:
+    kin = origami.Kinematics(pat, root=0)
+    n_tiles, n_hinges, n_verts = kin.n_tiles, kin.n_hinges, kin.n_vertices
+    rng = np.random.default_rng(SEED)
+    batch = rng.uniform(-ANGLE_RANGE_RAD, ANGLE_RANGE_RAD, size=(frames, n_hinges))
+    single = np.ascontiguousarray(batch[0])
+    n_threads = os.cpu_count() or 1
+    res: dict[str, Any] = {"pattern": name, "tiles": n_tiles, "hinges": n_hinges, "vertices": n_verts}
+    res["frames"] = frames
+
+    # --- correctness: numpy and MuJoCo against ours --------------------------------------------------------
+    npk = NumpyKinematics(pat, kin)
+    check = batch[: min(frames, 16)]
+    err_np = float(np.abs(npk.fold(check) - kin.fold(check)).max())
+    if not np.allclose(npk.fold(check), kin.fold(check), rtol=0.0, atol=ATOL_COORDS_M):
+        raise AssertionError(f"{name}: numpy differs from kin.fold by {err_np:.3g} m")
+    res["numpy_levels"] = len(npk.levels)
+    res["numpy_max_err_m"] = err_np
+
+    mj = MujocoTree(pat, kin)
+    res["mujoco_build_s"] = mj.build_s
+    errs = [mj.max_pose_error(kin, a) for a in check[:4]]
+    err_pos, err_rot = max(e[0] for e in errs), max(e[1] for e in errs)
+    if err_pos > ATOL_MUJOCO or err_rot > ATOL_MUJOCO:
+        raise AssertionError(f"{name}: MuJoCo differs from tile_poses: pos {err_pos:.3g} m, rot {err_rot:.3g}")
+    res["mujoco_max_err"] = {"xpos_m": err_pos, "xmat": err_rot}
+
+    # --- ours ----------------------------------------------------------------------------------------------
+    out1 = np.empty((n_verts, 3))
+    pose1 = np.empty((n_tiles, 4, 4))
+    outb = np.empty((frames, n_verts, 3))
+    origami.set_num_threads(1)
+    timings: dict[str, dict[str, Any]] = {}
+    timings["ours fold, 1 frame, 1 thread"] = measure(
+        lambda: kin.fold(single, out=out1), reps=reps, min_rep_s=min_rep_s
+    )
+    timings["ours tile_poses, 1 frame, 1 thread"] = measure(
+        lambda: kin.tile_poses(single, out=pose1), reps=reps, min_rep_s=min_rep_s
+    )
+    timings[f"ours fold, T={frames}, 1 thread"] = measure(
+        lambda: kin.fold(batch, out=outb), reps=reps, min_rep_s=min_rep_s
+    )
+    origami.set_num_threads(n_threads)
+    timings[f"ours fold, T={frames}, {n_threads} threads"] = measure(
+        lambda: kin.fold(batch, out=outb), reps=reps, min_rep_s=min_rep_s
+    )
+    origami.set_num_threads(None)
+
+    # --- numpy ---------------------------------------------------------------------------------------------
+    timings[f"numpy, T={frames}"] = measure(lambda: npk.fold(batch), reps=reps, min_rep_s=min_rep_s)
+
+    # --- MuJoCo (single-threaded) ----------------------------------------------------------------------------
+    qbatch = mj.qpos_of(batch)
+    mj_model, mj_data, mj_kin = mj.model, mj.data, mj.mujoco.mj_kinematics
+
+    def mj_frames() -> None:
+        qpos = mj_data.qpos
+        for q in qbatch:
+            qpos[:] = q
+            mj_kin(mj_model, mj_data)
+
+    def mj_pure() -> None:
+        for _ in range(MJ_PURE_CALLS):
+            mj_kin(mj_model, mj_data)
+
+    mj.kinematics(qbatch[0])
+    timings[f"mujoco mj_kinematics, T={frames} loop"] = _per(
+        measure(mj_frames, reps=reps, min_rep_s=min_rep_s), frames
+    )
+    timings["mujoco mj_kinematics, bare call"] = _per(
+        measure(mj_pure, reps=reps, min_rep_s=min_rep_s), MJ_PURE_CALLS
+    )
+
+    # Frames per timed call.
+    per_call_frames = {
+        "ours fold, 1 frame, 1 thread": 1,
+        "ours tile_poses, 1 frame, 1 thread": 1,
+        f"ours fold, T={frames}, 1 thread": frames,
+        f"ours fold, T={frames}, {n_threads} threads": frames,
+        f"numpy, T={frames}": frames,
+    }
+    rows = []
+    for method, t in timings.items():
+        ns_frame = t["median_ns"] / per_call_frames.get(method, 1)
+        rows.append({"method": method, "ns_per_tile_frame": ns_frame / n_tiles, "frames_per_s": 1e9 / ns_frame})
+    res["timings"] = timings
+    res["rows"] = rows
+
+    by = {r["method"]: r for r in rows}
+    single_ns = by["ours fold, 1 frame, 1 thread"]["ns_per_tile_frame"]
+    poses_ns = by["ours tile_poses, 1 frame, 1 thread"]["ns_per_tile_frame"]
+    b1 = by[f"ours fold, T={frames}, 1 thread"]["frames_per_s"]
+    bn = by[f"ours fold, T={frames}, {n_threads} threads"]["frames_per_s"]
+    npy = by[f"numpy, T={frames}"]["frames_per_s"]
+    mj_bare = by["mujoco mj_kinematics, bare call"]["ns_per_tile_frame"]
+    mj_loop = by[f"mujoco mj_kinematics, T={frames} loop"]["ns_per_tile_frame"]
+    res["ratios"] = {
+        "mujoco_bare_over_ours_fold_single": mj_bare / single_ns,
+        "mujoco_bare_over_ours_poses_single": mj_bare / poses_ns,
+        "mujoco_loop_over_ours_fold_single": mj_loop / single_ns,
+        "ours_1thread_over_numpy_batch": b1 / npy,
+        "ours_allthreads_over_numpy_batch": bn / npy,
+        "ours_allthreads_over_1thread": bn / b1,
+        "threads": n_threads,
+    }
+    return res
+
+
+def _per(t: dict[str, Any], n: int) -> dict[str, Any]:
+    """Rescale a measurement of n repeated calls to one call."""
+    return {
+        "median_ns": t["median_ns"] / n,
+        "samples_ns": [s / n for s in t["samples_ns"]],
+        "calls_per_rep": t["calls_per_rep"] * n,
+    }
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Report
+# ----------------------------------------------------------------------------------------------------------
+
+
+def machine() -> dict[str, Any]:
+    model = ""
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import mujoco
+
+    return {
+        "processor": platform.processor(),
+        "cpu_count": os.cpu_count(),
+        "cpu_model": model,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "mujoco": mujoco.__version__,
+        "origami": origami.__version__,
+        "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
+    }
+
+
+def print_report(info: dict[str, Any], results: list[dict[str, Any]], quick: bool) -> None:
+    print(
+        f"machine: processor={info['processor']!r}, os.cpu_count()={info['cpu_count']}, "
+        f"CPU model {info['cpu_model']!r}; python {info['python']}, numpy {info['numpy']}, "
+        f"mujoco {info['mujoco']}, origami {info['origami']}"
+    )
+    print(f"date: {info['date_utc']}{'  (--quick)' if quick else ''}")
+    print()
+    print("| pattern | tiles | method | ns/tile/frame | frames/s |")
+    print("|---|---:|---|---:|---:|")
+    for res in results:
+        for row in res["rows"]:
+            print(
+                f"| {res['pattern']} | {res['tiles']} | {row['method']} | "
+                f"{row['ns_per_tile_frame']:.2f} | {row['frames_per_s']:,.0f} |"
+            )
+    print()
+    print("Ratios (same run; > 1 means ours is faster):")
+    for res in results:
+        r = res["ratios"]
+        print(
+            f"- {res['pattern']} ({res['tiles']} tiles): MuJoCo bare call / ours fold per tile, single frame "
+            f"{r['mujoco_bare_over_ours_fold_single']:.2f}x (vs ours tile_poses "
+            f"{r['mujoco_bare_over_ours_poses_single']:.2f}x; MuJoCo Python frame loop / ours fold "
+            f"{r['mujoco_loop_over_ours_fold_single']:.2f}x); ours / numpy on T={res['frames']}: "
+            f"{r['ours_1thread_over_numpy_batch']:.1f}x (1 thread), "
+            f"{r['ours_allthreads_over_numpy_batch']:.1f}x ({r['threads']} threads); "
+            f"thread scaling {r['ours_allthreads_over_1thread']:.2f}x on {r['threads']} threads"
+        )
+    big = results[-1]
+    r, by = big["ratios"], {row["method"]: row for row in big["rows"]}
+    single = by["ours fold, 1 frame, 1 thread"]["ns_per_tile_frame"]
+    print()
+    print(f"Targets, {big['pattern']} ({big['tiles']} tiles):")
+    checks = [
+        (f"ours single frame <= 15 ns/tile/frame on one core: {single:.2f}", single <= 15.0),
+        (f">= 2x faster than mj_kinematics: {r['mujoco_bare_over_ours_fold_single']:.2f}x",
+         r["mujoco_bare_over_ours_fold_single"] >= 2.0),
+        (f">= 20x faster than numpy on batches, 1 thread: {r['ours_1thread_over_numpy_batch']:.1f}x",
+         r["ours_1thread_over_numpy_batch"] >= 20.0),
+        (f">= 20x faster than numpy on batches, all threads: {r['ours_allthreads_over_numpy_batch']:.1f}x",
+         r["ours_allthreads_over_numpy_batch"] >= 20.0),
+        (f"near-linear thread scaling: {r['ours_allthreads_over_1thread']:.2f}x on {r['threads']} threads "
+         f"({100 * r['ours_allthreads_over_1thread'] / r['threads']:.0f}% efficiency)",
+         r["ours_allthreads_over_1thread"] >= 0.8 * r["threads"]),
+    ]
+    for text, ok in checks:
+        print(f"- [{'met' if ok else 'MISSED'}] {text}")
+    print()
+    for res in results:
+        b = res["mujoco_build_s"]
+        print(
+            f"check {res['pattern']}: numpy max |diff| {res['numpy_max_err_m']:.2e} m over "
+            f"{res['numpy_levels']} BFS levels; MuJoCo max |xpos diff| {res['mujoco_max_err']['xpos_m']:.2e} m,"
+            f" |xmat diff| {res['mujoco_max_err']['xmat']:.2e}; MJCF written in {b['xml_write']:.2f} s, "
+            f"parsed+compiled in {b['parse_compile']:.2f} s"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller batches and fewer repetitions")
+    ap.add_argument("--json", type=pathlib.Path, metavar="PATH", help="write the raw numbers to PATH")
+    args = ap.parse_args(argv)
+    if args.quick:
+        small_frames, big_frames, reps, min_rep_s = 512, 32, 3, 0.02
+    else:
+        small_frames, big_frames, reps, min_rep_s = 4096, 256, 7, 0.2
+    patterns = [
+        ("sheet16", origami.load_pattern("sheet16"), small_frames),
+        ("miura 8x8", origami.Pattern.from_fold(miura_ori(8, 8)), small_frames),
+        ("miura 100x100", origami.Pattern.from_fold(miura_ori(100, 100)), big_frames),
+    ]
+    info = machine()
+    results = []
+    for name, pat, frames in patterns:
+        print(f"... {name}", file=sys.stderr, flush=True)
+        results.append(bench_pattern(name, pat, frames, reps, min_rep_s))
+    print_report(info, results, args.quick)
+    if args.json is not None:
+        payload = {"machine": info, "quick": args.quick, "seed": SEED, "results": results}
+        args.json.write_text(json.dumps(payload, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -24,7 +24,9 @@ def folded_fold(pat: Pattern, angles: np.ndarray, coords: np.ndarray) -> dict:
     coords : (V, 3) float64, metres
     """
     fold = pat.to_fold()
-    edge_deg: list[float | None] = [None if np.isnan(a) else float(np.degrees(a)) for a in pat.edges_fold_angle]
+    edge_deg: list[float | None] = [
+        None if np.isnan(a) else float(np.degrees(a)) for a in pat.edges_fold_angle
+    ]
     for edge, a in zip(pat.hinge_edges, angles, strict=True):
         edge_deg[int(edge)] = float(np.degrees(a))
     frame = {
@@ -49,7 +51,8 @@ def _summary_lines(pat: Pattern, kin: Kinematics, name: str) -> list[str]:
         f"elements  {pat.n_vertices} vertices, {pat.n_edges} edges, {pat.n_faces} faces, "
         f"{pat.n_tiles} tiles, {pat.n_hinges} hinges",
         f"hinges    {', '.join(f'{n} {k}' for k, n in kinds.items()) or 'none'}; {sensed} sensed",
-        f"tree      root tile {kin.root}, {len(kin.roots)} component(s), {len(kin.loop_hinges)} loop hinge(s)",
+        f"tree      root tile {kin.root}, {len(kin.roots)} component(s), "
+        f"{len(kin.loop_hinges)} loop hinge(s)",
     ]
 
 
@@ -70,8 +73,9 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     if args.angles_deg is not None:
         angles = np.radians(np.array(args.angles_deg, dtype=np.float64))
         if angles.shape != (pat.n_hinges,):
-            raise SystemExit(f"origami fold: --angles-deg has {angles.size} values, the pattern has "
-                             f"{pat.n_hinges} hinges")
+            raise SystemExit(
+                f"origami fold: --angles-deg has {angles.size} values, the pattern has {pat.n_hinges} hinges"
+            )
     else:
         angles = pat.hinge_fold_angles * args.fraction
     coords = kin.fold(angles)
@@ -113,8 +117,12 @@ def _parser() -> argparse.ArgumentParser:
     fold = sub.add_parser("fold", help="fold a pattern and write its folded form (FOLD + OBJ)")
     common(fold)
     fold.add_argument("--angles-deg", type=float, nargs="+", help="one fold angle per hinge, degrees")
-    fold.add_argument("--fraction", type=float, default=1.0,
-                      help="fold to this fraction of the file's edges_foldAngle (default 1)")
+    fold.add_argument(
+        "--fraction",
+        type=float,
+        default=1.0,
+        help="fold to this fraction of the file's edges_foldAngle (default 1)",
+    )
     fold.add_argument("-o", "--out", help="output path without suffix (default <pattern>_folded)")
     fold.set_defaults(run=_cmd_fold)
     return parser

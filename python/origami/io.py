@@ -41,9 +41,7 @@ def pattern_path(name_or_path: str | os.PathLike[str]) -> Path:
     )
 
 
-def load_pattern(
-    name_or_path: str | os.PathLike[str], *, frame: int = 0, strict: bool = False
-) -> Pattern:
+def load_pattern(name_or_path: str | os.PathLike[str], *, frame: int = 0, strict: bool = False) -> Pattern:
     """Reads a FOLD file, or a bundled pattern by name, into a validated :class:`Pattern`.
 
     Parameters

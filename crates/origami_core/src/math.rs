@@ -168,3 +168,108 @@ mod tests {
         assert!((n - Vec3::new(0.0, 0.0, 2.0)).norm() < 1e-12);
     }
 }
+
+/// `(sin x, cos x)` for every element, written to `sin` and `cos`: a branch-free polynomial kernel that
+/// the compiler vectorises, accurate to about 1e-16 for |x| < 1e5 (fold angles live in [-pi, pi]).
+///
+/// `x`, `sin` and `cos` must have the same length (extra elements are ignored).
+pub fn sin_cos_slice(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    for ((&x, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+        (*s, *c) = sin_cos(x);
+    }
+}
+
+/// Branch-free `(sin x, cos x)`; see [`sin_cos_slice`].
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    sin_cos_with(x, |a, b, c| a * b + c)
+}
+
+/// [`sin_cos`] with the multiply-add `madd(a, b, c) = a * b + c` supplied, so callers compiled for FMA
+/// can fuse it.
+#[inline(always)]
+pub fn sin_cos_with(x: f64, madd: impl Fn(f64, f64, f64) -> f64) -> (f64, f64) {
+    // Round x / (pi/2) to the nearest integer with the 1.5 * 2^52 trick, which keeps the integer in the
+    // low mantissa bits, so the quadrant is read without a float-to-int conversion.
+    const SHIFT: f64 = 6755399441055744.0;
+    const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
+    // pi/2 split in three parts (Cody-Waite) so that x - k pi/2 stays exact for moderate k.
+    const P1: f64 = 1.5707963267341256;
+    const P2: f64 = 6.077100506303966e-11;
+    const P3: f64 = 2.0222662487959506e-21;
+    // Taylor coefficients 1/n! with alternating signs; on |r| <= pi/4 the first omitted terms are < 1e-17.
+    const SIN: [f64; 9] = [
+        1.0 / 355687428096000.0,
+        -1.0 / 1307674368000.0,
+        1.0 / 6227020800.0,
+        -1.0 / 39916800.0,
+        1.0 / 362880.0,
+        -1.0 / 5040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+        1.0,
+    ];
+    const COS: [f64; 10] = [
+        -1.0 / 6402373705728000.0,
+        1.0 / 20922789888000.0,
+        -1.0 / 87178291200.0,
+        1.0 / 479001600.0,
+        -1.0 / 3628800.0,
+        1.0 / 40320.0,
+        -1.0 / 720.0,
+        1.0 / 24.0,
+        -0.5,
+        1.0,
+    ];
+    let shifted = madd(x, TWO_OVER_PI, SHIFT);
+    let quadrant = shifted.to_bits();
+    let k = shifted - SHIFT;
+    let r = madd(-k, P3, madd(-k, P2, madd(-k, P1, x)));
+    let r2 = r * r;
+    let s = r * SIN[1..]
+        .iter()
+        .fold(SIN[0], |acc, &coef| madd(acc, r2, coef));
+    let c = COS[1..]
+        .iter()
+        .fold(COS[0], |acc, &coef| madd(acc, r2, coef));
+    let swap = quadrant & 1 == 1;
+    let (sr, cr) = if swap { (c, s) } else { (s, c) };
+    // sin flips sign in quadrants 2 and 3, cos in quadrants 1 and 2.
+    let sin_sign = (quadrant & 2) << 62;
+    let cos_sign = (quadrant.wrapping_add(1) & 2) << 62;
+    (
+        f64::from_bits(sr.to_bits() ^ sin_sign),
+        f64::from_bits(cr.to_bits() ^ cos_sign),
+    )
+}
+
+#[cfg(test)]
+mod sin_cos_tests {
+    use super::sin_cos;
+
+    #[test]
+    fn matches_std_over_fold_angles_and_beyond() {
+        let mut worst: f64 = 0.0;
+        for i in -200_000..=200_000 {
+            let x = i as f64 * 1.7e-5 * std::f64::consts::PI;
+            let (s, c) = sin_cos(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        assert!(worst < 4e-16, "worst error {worst:e}");
+        for &x in &[
+            0.0,
+            -0.0,
+            1e-300,
+            1e3,
+            -1e3,
+            12345.678,
+            std::f64::consts::FRAC_PI_4,
+        ] {
+            let (s, c) = sin_cos(x);
+            assert!(
+                (s - x.sin()).abs() < 1e-14 && (c - x.cos()).abs() < 1e-14,
+                "{x}: {s} {c}"
+            );
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! and `serde_json::Value`. Non-finite floats travel as tagged strings so the core can name them.
 
 use origami_core::pattern::NONFINITE_PREFIX;
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::{Map, Number, Value};
@@ -22,7 +22,11 @@ pub fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
         if let Ok(u) = obj.extract::<u64>() {
             return Ok(Value::from(u));
         }
-        return Ok(float_value(obj.extract::<f64>()?));
+        // Rounding it to a float would silently change the value.
+        return Err(PyValueError::new_err(format!(
+            "{path}: integer {} does not fit in 64 bits, which FOLD (JSON) numbers are read as",
+            obj.repr()?
+        )));
     }
     if let Ok(f) = obj.cast::<PyFloat>() {
         return Ok(float_value(f.value()));

@@ -104,8 +104,14 @@ fn opt(x: Option<usize>) -> i64 {
 impl Kinematics {
     #[new]
     #[pyo3(signature = (pattern, root=0))]
-    fn new(py: Python<'_>, pattern: Bound<'_, Pattern>, root: usize) -> PyResult<Self> {
+    fn new(py: Python<'_>, pattern: Bound<'_, Pattern>, root: i64) -> PyResult<Self> {
         let core = pattern.get().inner.clone();
+        let root = usize::try_from(root).map_err(|_| {
+            PyValueError::new_err(format!(
+                "root tile {root} is out of range (the pattern has {} tiles)",
+                core.n_tiles()
+            ))
+        })?;
         let inner = py
             .detach(|| CoreKinematics::new(&core, root))
             .map_err(ToPyErr::to_py)?;

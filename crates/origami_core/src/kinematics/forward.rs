@@ -2,55 +2,102 @@
 
 use rayon::prelude::*;
 
+use super::kernel::{self, Pose, IDENTITY};
 use super::{Kinematics, KinematicsError};
 use crate::math::{Rigid, Vec3};
 
 /// Reusable buffers for one thread's frames, so hot loops do not allocate.
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
-    sincos: Vec<(f64, f64)>,
-    poses: Vec<Rigid>,
+    step_angles: Vec<f64>,
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+    poses: Vec<Pose>,
 }
 
 impl Scratch {
-    pub(super) fn buffers(&mut self) -> (&mut [(f64, f64)], &mut [crate::math::Rigid]) {
-        (&mut self.sincos, &mut self.poses)
+    /// The poses of the last frame composed into these buffers.
+    pub(super) fn poses(&self) -> &[Pose] {
+        &self.poses
     }
 }
 
 impl Kinematics {
     /// Buffers sized for this pattern.
     pub fn scratch(&self) -> Scratch {
+        let n = self.steps.len();
         Scratch {
-            sincos: vec![(0.0, 1.0); self.steps.len()],
-            poses: vec![Rigid::identity(); self.n_tiles],
+            step_angles: vec![0.0; n],
+            sin: vec![0.0; n],
+            cos: vec![1.0; n],
+            poses: vec![IDENTITY; self.n_tiles],
         }
     }
 
-    /// Poses from checked angles: all sines and cosines in one pass, then composition down the tree.
-    #[inline]
-    pub(super) fn compose(&self, angles: &[f64], sincos: &mut [(f64, f64)], poses: &mut [Rigid]) {
-        for (sc, step) in sincos.iter_mut().zip(&self.steps) {
-            *sc = angles[step.hinge].sin_cos();
+    /// Poses from checked angles into the scratch buffers, and, with `out`, each tile's own vertices
+    /// written as soon as its pose is known. Dispatches to the AVX2 + FMA build where the CPU has it.
+    pub(super) fn compose(&self, angles: &[f64], scratch: &mut Scratch, out: Option<&mut [f64]>) {
+        #[cfg(target_arch = "x86_64")]
+        if kernel::has_fma() {
+            // SAFETY: the CPU supports the features this build of the loop is compiled for.
+            unsafe { self.compose_fma(angles, scratch, out) };
+            return;
         }
+        self.compose_generic::<false>(angles, scratch, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn compose_fma(&self, angles: &[f64], scratch: &mut Scratch, out: Option<&mut [f64]>) {
+        self.compose_generic::<true>(angles, scratch, out);
+    }
+
+    /// Gathers the tree's angles, takes all sines and cosines in one vectorised pass, then composes down
+    /// the tree in BFS order.
+    #[inline(always)]
+    fn compose_generic<const FMA: bool>(
+        &self,
+        angles: &[f64],
+        scratch: &mut Scratch,
+        mut out: Option<&mut [f64]>,
+    ) {
+        let Scratch {
+            step_angles,
+            sin,
+            cos,
+            poses,
+        } = scratch;
+        for (a, step) in step_angles.iter_mut().zip(&self.steps) {
+            *a = angles[step.hinge];
+        }
+        kernel::sin_cos_slice::<FMA>(step_angles, sin, cos);
         for &r in &self.roots {
-            poses[r] = Rigid::identity();
+            poses[r] = IDENTITY;
+            if let Some(out) = out.as_deref_mut() {
+                self.place_vertices::<FMA>(r, &IDENTITY, out);
+            }
         }
-        for ((step, joint), &(s, c)) in self.steps.iter().zip(&self.joints).zip(sincos.iter()) {
-            let parent = poses[step.parent];
-            poses[step.child] = parent.compose(&joint.local(s, c));
+        for (((step, joint), &s), &c) in self
+            .steps
+            .iter()
+            .zip(&self.joints)
+            .zip(sin.iter())
+            .zip(cos.iter())
+        {
+            let pose = kernel::place::<FMA>(joint, &poses[step.parent], s, c);
+            if let Some(out) = out.as_deref_mut() {
+                self.place_vertices::<FMA>(step.child, &pose, out);
+            }
+            poses[step.child] = pose;
         }
     }
 
-    #[inline]
-    fn write_vertices(&self, poses: &[Rigid], out: &mut [f64]) {
-        for ((o, p), &t) in out
-            .chunks_exact_mut(3)
-            .zip(&self.flat)
-            .zip(&self.vertex_tile)
-        {
-            let q = poses[t].apply(p);
-            o.copy_from_slice(q.as_slice());
+    /// Writes the vertices that `tile` places (a plain function, not a closure, so that it inlines into
+    /// the FMA build).
+    #[inline(always)]
+    fn place_vertices<const FMA: bool>(&self, tile: usize, pose: &Pose, out: &mut [f64]) {
+        for (v, p) in &self.owned[self.owned_start[tile]..self.owned_start[tile + 1]] {
+            out[3 * v..3 * v + 3].copy_from_slice(&kernel::apply::<FMA>(pose, p));
         }
     }
 
@@ -65,7 +112,26 @@ impl Kinematics {
     ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
         check_len("poses (one per tile)", self.n_tiles, poses.len())?;
-        self.compose(angles, &mut scratch.sincos, poses);
+        self.compose(angles, scratch, None);
+        for (p, q) in poses.iter_mut().zip(&scratch.poses) {
+            *p = kernel::to_rigid(q);
+        }
+        Ok(())
+    }
+
+    /// `world_from_tile` for one frame as row-major 4x4 matrices.
+    ///
+    /// `angles`: (H,) rad. `out`: (n_tiles * 16,), row-major (n_tiles, 4, 4).
+    pub fn tile_poses_into(
+        &self,
+        angles: &[f64],
+        out: &mut [f64],
+        scratch: &mut Scratch,
+    ) -> Result<(), KinematicsError> {
+        self.check_angles(angles, None)?;
+        check_len("out (16 per tile)", 16 * self.n_tiles, out.len())?;
+        self.compose(angles, scratch, None);
+        write_homogeneous(&scratch.poses, out);
         Ok(())
     }
 
@@ -80,8 +146,7 @@ impl Kinematics {
     ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
         check_len("out (3 per vertex)", 3 * self.n_vertices, out.len())?;
-        self.compose(angles, &mut scratch.sincos, &mut scratch.poses);
-        self.write_vertices(&scratch.poses, out);
+        self.compose(angles, scratch, Some(out));
         Ok(())
     }
 
@@ -120,13 +185,7 @@ impl Kinematics {
         out.par_chunks_mut(row)
             .enumerate()
             .map(|(f, o)| (o, &angles[f * self.n_hinges..(f + 1) * self.n_hinges]))
-            .for_each_init(
-                || self.scratch(),
-                |s, (o, a)| {
-                    self.compose(a, &mut s.sincos, &mut s.poses);
-                    self.write_vertices(&s.poses, o);
-                },
-            );
+            .for_each_init(|| self.scratch(), |s, (o, a)| self.compose(a, s, Some(o)));
         Ok(())
     }
 
@@ -151,13 +210,17 @@ impl Kinematics {
             .for_each_init(
                 || self.scratch(),
                 |s, (o, a)| {
-                    self.compose(a, &mut s.sincos, &mut s.poses);
-                    for (m, p) in o.chunks_exact_mut(16).zip(&s.poses) {
-                        m.copy_from_slice(&p.to_homogeneous());
-                    }
+                    self.compose(a, s, None);
+                    write_homogeneous(&s.poses, o);
                 },
             );
         Ok(())
+    }
+}
+
+fn write_homogeneous(poses: &[Pose], out: &mut [f64]) {
+    for (m, p) in out.chunks_exact_mut(16).zip(poses) {
+        m.copy_from_slice(&kernel::to_rigid(p).to_homogeneous());
     }
 }
 

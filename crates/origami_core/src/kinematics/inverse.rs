@@ -6,6 +6,7 @@ use std::f64::consts::PI;
 use rayon::prelude::*;
 
 use super::forward::{check_len, Scratch};
+use super::kernel::{place, to_rigid};
 use super::{Kinematics, KinematicsError};
 use crate::math::{newell_normal, rotation_vector, Vec3};
 use crate::pattern::{Assignment, Hinge, Pattern};
@@ -152,13 +153,13 @@ impl Kinematics {
     }
 
     fn residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {
-        let (sincos, poses) = scratch.buffers();
-        self.compose(angles, sincos, poses);
+        self.compose(angles, scratch, None);
+        let poses = scratch.poses();
         for (l, o) in out.chunks_exact_mut(6).enumerate() {
             let [a, b] = self.loop_tiles[l];
             let (s, c) = angles[self.loop_hinges[l]].sin_cos();
-            let by_hinge = poses[a].compose(&self.loop_joints[l].local(s, c));
-            let by_tree = poses[b];
+            let by_hinge = to_rigid(&place::<false>(&self.loop_joints[l], &poses[a], s, c));
+            let by_tree = to_rigid(&poses[b]);
             let w = rotation_vector(&(by_tree.rotation * by_hinge.rotation.transpose()));
             let m = &self.loop_midpoints[l];
             let d = by_tree.apply(m) - by_hinge.apply(m);

@@ -15,14 +15,16 @@
 //! turns the child toward the parent's +normal side.
 
 mod forward;
+mod kernel;
 pub use forward::Scratch;
 pub use inverse::measured_fold_angles;
 mod inverse;
 
 use std::collections::VecDeque;
 
-use crate::math::{skew, Mat3, Rigid, Vec3};
+use crate::math::Vec3;
 use crate::pattern::Pattern;
+use kernel::Joint;
 
 /// Errors of the kinematics domain.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -78,46 +80,6 @@ pub struct TreeStep {
     pub hinge: usize,
 }
 
-/// A hinge's rotation precomputed for composing `parent_from_child`: `R = I + s K + (1 - c) K^2` with
-/// `s = sign * sin(angle)`, and the hinge passing through `point`.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Joint {
-    k: Mat3,
-    k2: Mat3,
-    point: Vec3,
-    /// +1 or -1: the rotation is about the axis by `sign * angle`.
-    sign: f64,
-}
-
-impl Joint {
-    /// A joint placing `tile_b` from `tile_a`, where `forward` says the hinge's face 0 is on `tile_a`.
-    fn new(pattern: &Pattern, hinge: usize, forward: bool) -> Self {
-        let h = &pattern.hinges()[hinge];
-        let (u, v) = (
-            pattern.vertices()[h.axis_vertices[0]],
-            pattern.vertices()[h.axis_vertices[1]],
-        );
-        let axis = (v - u).normalize();
-        let k = skew(&axis);
-        Joint {
-            k,
-            k2: k * k,
-            point: u,
-            sign: if forward { -1.0 } else { 1.0 },
-        }
-    }
-
-    /// `parent_from_child` for a fold angle given by its sine and cosine.
-    #[inline(always)]
-    fn local(&self, sin: f64, cos: f64) -> Rigid {
-        let rotation = Mat3::identity() + self.k * (self.sign * sin) + self.k2 * (1.0 - cos);
-        Rigid {
-            translation: self.point - rotation * self.point,
-            rotation,
-        }
-    }
-}
-
 /// Forward and inverse tile-chain kinematics of one pattern.
 #[derive(Debug, Clone)]
 pub struct Kinematics {
@@ -135,7 +97,9 @@ pub struct Kinematics {
     loop_tiles: Vec<[usize; 2]>,
     loop_midpoints: Vec<Vec3>,
     vertex_tile: Vec<usize>,
-    flat: Vec<Vec3>,
+    /// Vertices grouped by the tile that places them: tile t owns `owned[owned_start[t]..owned_start[t + 1]]`.
+    owned_start: Vec<usize>,
+    owned: Vec<(usize, Vec3)>,
     // For the inverse.
     faces: Vec<Vec<usize>>,
     hinge_faces: Vec<[usize; 2]>,
@@ -231,6 +195,19 @@ impl Kinematics {
                 *vt = root;
             }
         }
+        let mut owned_start = vec![0; n_tiles + 1];
+        for &t in &vertex_tile {
+            owned_start[t + 1] += 1;
+        }
+        for t in 0..n_tiles {
+            owned_start[t + 1] += owned_start[t];
+        }
+        let mut fill = owned_start.clone();
+        let mut owned = vec![(0, Vec3::zeros()); vertex_tile.len()];
+        for (v, &t) in vertex_tile.iter().enumerate() {
+            owned[fill[t]] = (v, pattern.vertices()[v]);
+            fill[t] += 1;
+        }
         let hinge_pi_sign = hinges.iter().map(inverse::pi_sign).collect();
         Ok(Kinematics {
             n_vertices: pattern.n_vertices(),
@@ -247,7 +224,8 @@ impl Kinematics {
             loop_tiles,
             loop_midpoints,
             vertex_tile,
-            flat: pattern.vertices().to_vec(),
+            owned_start,
+            owned,
             faces: pattern.faces().to_vec(),
             hinge_faces: hinges.iter().map(|h| h.faces).collect(),
             hinge_axis: hinges.iter().map(|h| h.axis_vertices).collect(),

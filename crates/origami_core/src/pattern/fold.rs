@@ -90,7 +90,7 @@ fn kind(v: &Value) -> &'static str {
 
 fn array<'a>(map: &'a Obj, key: &str) -> Result<Option<&'a [Value]>, PatternError> {
     match map.get(key) {
-        None => Ok(None),
+        None | Some(Value::Null) => Ok(None),
         Some(Value::Array(a)) => Ok(Some(a)),
         Some(other) => Err(field(
             key,
@@ -427,23 +427,21 @@ fn parse_assignments(
     Ok((out, false))
 }
 
-/// The fold-angle array and whether it came from the legacy `edges_foldAngles` key.
-fn parse_fold_angles(map: &Obj, ne: usize) -> Result<(Vec<Option<f64>>, bool), PatternError> {
-    let (key, legacy) = match (
-        map.contains_key("edges_foldAngle"),
-        map.contains_key("edges_foldAngles"),
-    ) {
+/// The fold-angle array, from `edges_foldAngle` or the legacy `edges_foldAngles`.
+fn parse_fold_angles(map: &Obj, ne: usize) -> Result<Vec<Option<f64>>, PatternError> {
+    let given = |k: &str| map.get(k).is_some_and(|v| !v.is_null());
+    let key = match (given("edges_foldAngle"), given("edges_foldAngles")) {
         (true, true) => {
             return Err(field(
                 "edges_foldAngles",
                 "is the legacy spelling of edges_foldAngle, and both are given",
             ))
         }
-        (false, true) => ("edges_foldAngles", true),
-        _ => ("edges_foldAngle", false),
+        (false, true) => "edges_foldAngles",
+        _ => "edges_foldAngle",
     };
     let Some(raw) = array(map, key)? else {
-        return Ok((vec![None; ne], false));
+        return Ok(vec![None; ne]);
     };
     let mut out = Vec::with_capacity(raw.len());
     for (e, v) in raw.iter().enumerate() {
@@ -463,7 +461,7 @@ fn parse_fold_angles(map: &Obj, ne: usize) -> Result<(Vec<Option<f64>>, bool), P
         }
         out.push(Some(deg.to_radians()));
     }
-    Ok((out, legacy))
+    Ok(out)
 }
 
 /// Union-find over faces welded by `J` edges; tiles numbered by their lowest face.
@@ -729,7 +727,7 @@ impl Pattern {
         }
         let directed = edge_faces(&faces, &edges)?;
         let (assignments, assignments_derived) = parse_assignments(&map, &directed)?;
-        let (edge_fold_angles, legacy) = parse_fold_angles(&map, ne)?;
+        let edge_fold_angles = parse_fold_angles(&map, ne)?;
         let fields = parse_edge_fields(&map, ne)?;
 
         // Classify edges; collect welds and hinge candidates.
@@ -930,11 +928,6 @@ impl Pattern {
                 Some(edge_array(&|e| assignments[e].letter().into())),
             ));
         }
-        if legacy {
-            updates.push(("edges_foldAngles".into(), None));
-            let raw = map.get("edges_foldAngles").cloned();
-            updates.push(("edges_foldAngle".into(), raw));
-        }
 
         Ok(Pattern {
             vertices,
@@ -968,6 +961,15 @@ impl Pattern {
     /// `edges_foldAngle`.
     pub fn to_fold(&self) -> Value {
         let mut doc = self.document.clone();
+        // The legacy spelling is renamed in every frame that has it, so inheriting frames stay consistent.
+        rename_legacy(&mut doc);
+        if let Some(Value::Array(frames)) = doc.get_mut("file_frames") {
+            for frame in frames.iter_mut() {
+                if let Value::Object(o) = frame {
+                    rename_legacy(o);
+                }
+            }
+        }
         let target = if self.frame == 0 {
             Some(&mut doc)
         } else {
@@ -992,6 +994,14 @@ impl Pattern {
             }
         }
         Value::Object(doc)
+    }
+}
+
+fn rename_legacy(map: &mut Obj) {
+    if let Some(value) = map.shift_remove("edges_foldAngles") {
+        if !value.is_null() || !map.contains_key("edges_foldAngle") {
+            map.insert("edges_foldAngle".into(), value);
+        }
     }
 }
 

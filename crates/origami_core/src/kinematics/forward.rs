@@ -15,13 +15,6 @@ pub struct Scratch {
     poses: Vec<Pose>,
 }
 
-impl Scratch {
-    /// The poses of the last frame composed into these buffers.
-    pub(super) fn poses(&self) -> &[Pose] {
-        &self.poses
-    }
-}
-
 impl Kinematics {
     /// Buffers sized for this pattern.
     pub fn scratch(&self) -> Scratch {
@@ -72,31 +65,31 @@ impl Kinematics {
         }
         kernel::sin_cos_slice::<FMA>(step_angles, sin, cos);
         for &r in &self.roots {
-            poses[r] = IDENTITY;
+            poses[self.rank[r]] = IDENTITY;
             if let Some(out) = out.as_deref_mut() {
-                self.place_vertices::<FMA>(r, &IDENTITY, out);
+                self.place_vertices::<FMA>(self.rank[r], &IDENTITY, out);
             }
         }
-        for (((step, joint), &s), &c) in self
-            .steps
+        let steps = self
+            .step_ranks
             .iter()
             .zip(&self.joints)
             .zip(sin.iter())
-            .zip(cos.iter())
-        {
-            let pose = kernel::place::<FMA>(joint, &poses[step.parent], s, c);
+            .zip(cos.iter());
+        for (((&(parent, child), joint), &s), &c) in steps {
+            let pose = kernel::place::<FMA>(joint, &poses[parent], s, c);
             if let Some(out) = out.as_deref_mut() {
-                self.place_vertices::<FMA>(step.child, &pose, out);
+                self.place_vertices::<FMA>(child, &pose, out);
             }
-            poses[step.child] = pose;
+            poses[child] = pose;
         }
     }
 
-    /// Writes the vertices that `tile` places (a plain function, not a closure, so that it inlines into
-    /// the FMA build).
+    /// Writes the vertices that the tile of rank `rank` places (a plain function, not a closure, so that
+    /// it inlines into the FMA build).
     #[inline(always)]
-    fn place_vertices<const FMA: bool>(&self, tile: usize, pose: &Pose, out: &mut [f64]) {
-        for (v, p) in &self.owned[self.owned_start[tile]..self.owned_start[tile + 1]] {
+    fn place_vertices<const FMA: bool>(&self, rank: usize, pose: &Pose, out: &mut [f64]) {
+        for (v, p) in &self.owned[self.owned_start[rank]..self.owned_start[rank + 1]] {
             out[3 * v..3 * v + 3].copy_from_slice(&kernel::apply::<FMA>(pose, p));
         }
     }
@@ -113,8 +106,8 @@ impl Kinematics {
         self.check_angles(angles, None)?;
         check_len("poses (one per tile)", self.n_tiles, poses.len())?;
         self.compose(angles, scratch, None);
-        for (p, q) in poses.iter_mut().zip(&scratch.poses) {
-            *p = kernel::to_rigid(q);
+        for (p, &r) in poses.iter_mut().zip(&self.rank) {
+            *p = kernel::to_rigid(&scratch.poses[r]);
         }
         Ok(())
     }
@@ -131,8 +124,20 @@ impl Kinematics {
         self.check_angles(angles, None)?;
         check_len("out (16 per tile)", 16 * self.n_tiles, out.len())?;
         self.compose(angles, scratch, None);
-        write_homogeneous(&scratch.poses, out);
+        self.write_homogeneous(&scratch.poses, out);
         Ok(())
+    }
+
+    /// Writes rank-ordered poses as 4x4 matrices in tile order.
+    fn write_homogeneous(&self, poses: &[Pose], out: &mut [f64]) {
+        for (m, &r) in out.chunks_exact_mut(16).zip(&self.rank) {
+            m.copy_from_slice(&kernel::to_rigid(&poses[r]).to_homogeneous());
+        }
+    }
+
+    /// The pose of `tile` in the last frame composed into `scratch`.
+    pub(super) fn pose_of(&self, scratch: &Scratch, tile: usize) -> Pose {
+        scratch.poses[self.rank[tile]]
     }
 
     /// Vertex coordinates for one frame of fold angles, into a flat buffer.
@@ -211,16 +216,10 @@ impl Kinematics {
                 || self.scratch(),
                 |s, (o, a)| {
                     self.compose(a, s, None);
-                    write_homogeneous(&s.poses, o);
+                    self.write_homogeneous(&s.poses, o);
                 },
             );
         Ok(())
-    }
-}
-
-fn write_homogeneous(poses: &[Pose], out: &mut [f64]) {
-    for (m, p) in out.chunks_exact_mut(16).zip(poses) {
-        m.copy_from_slice(&kernel::to_rigid(p).to_homogeneous());
     }
 }
 

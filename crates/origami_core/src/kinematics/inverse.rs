@@ -154,12 +154,16 @@ impl Kinematics {
 
     fn residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {
         self.compose(angles, scratch, None);
-        let poses = scratch.poses();
         for (l, o) in out.chunks_exact_mut(6).enumerate() {
             let [a, b] = self.loop_tiles[l];
             let (s, c) = angles[self.loop_hinges[l]].sin_cos();
-            let by_hinge = to_rigid(&place::<false>(&self.loop_joints[l], &poses[a], s, c));
-            let by_tree = to_rigid(&poses[b]);
+            let by_hinge = to_rigid(&place::<false>(
+                &self.loop_joints[l],
+                &self.pose_of(scratch, a),
+                s,
+                c,
+            ));
+            let by_tree = to_rigid(&self.pose_of(scratch, b));
             let w = rotation_vector(&(by_tree.rotation * by_hinge.rotation.transpose()));
             let m = &self.loop_midpoints[l];
             let d = by_tree.apply(m) - by_hinge.apply(m);

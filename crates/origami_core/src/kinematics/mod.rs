@@ -97,7 +97,13 @@ pub struct Kinematics {
     loop_tiles: Vec<[usize; 2]>,
     loop_midpoints: Vec<Vec3>,
     vertex_tile: Vec<usize>,
-    /// Vertices grouped by the tile that places them: tile t owns `owned[owned_start[t]..owned_start[t + 1]]`.
+    /// Each tile's position in `tile_order`. Poses are stored in that order, so the composition loop
+    /// reads parents and writes children almost sequentially.
+    rank: Vec<usize>,
+    /// Per step, the ranks of its parent and child.
+    step_ranks: Vec<(usize, usize)>,
+    /// Vertices grouped by the rank of the tile that places them: rank r owns
+    /// `owned[owned_start[r]..owned_start[r + 1]]`, so they are read in the order tiles are placed.
     owned_start: Vec<usize>,
     owned: Vec<(usize, Vec3)>,
     // For the inverse.
@@ -197,17 +203,21 @@ impl Kinematics {
         }
         let mut owned_start = vec![0; n_tiles + 1];
         for &t in &vertex_tile {
-            owned_start[t + 1] += 1;
+            owned_start[rank[t] + 1] += 1;
         }
-        for t in 0..n_tiles {
-            owned_start[t + 1] += owned_start[t];
+        for r in 0..n_tiles {
+            owned_start[r + 1] += owned_start[r];
         }
         let mut fill = owned_start.clone();
         let mut owned = vec![(0, Vec3::zeros()); vertex_tile.len()];
         for (v, &t) in vertex_tile.iter().enumerate() {
-            owned[fill[t]] = (v, pattern.vertices()[v]);
-            fill[t] += 1;
+            owned[fill[rank[t]]] = (v, pattern.vertices()[v]);
+            fill[rank[t]] += 1;
         }
+        let step_ranks = steps
+            .iter()
+            .map(|s| (rank[s.parent], rank[s.child]))
+            .collect();
         let hinge_pi_sign = hinges.iter().map(inverse::pi_sign).collect();
         Ok(Kinematics {
             n_vertices: pattern.n_vertices(),
@@ -224,6 +234,8 @@ impl Kinematics {
             loop_tiles,
             loop_midpoints,
             vertex_tile,
+            rank,
+            step_ranks,
             owned_start,
             owned,
             faces: pattern.faces().to_vec(),

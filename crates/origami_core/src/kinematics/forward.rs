@@ -181,17 +181,14 @@ impl Kinematics {
         angles: &[f64],
         out: &mut [f64],
     ) -> Result<(), KinematicsError> {
-        let row = 3 * self.n_vertices;
-        self.check_angles(angles, Some(frames))?;
-        check_len("out (T * V * 3)", frames * row, out.len())?;
-        if row == 0 {
-            return Ok(());
-        }
-        out.par_chunks_mut(row)
-            .enumerate()
-            .map(|(f, o)| (o, &angles[f * self.n_hinges..(f + 1) * self.n_hinges]))
-            .for_each_init(|| self.scratch(), |s, (o, a)| self.compose(a, s, Some(o)));
-        Ok(())
+        self.par_frames(
+            frames,
+            angles,
+            out,
+            3 * self.n_vertices,
+            "out (T * V * 3)",
+            |a, s, o| self.compose(a, s, Some(o)),
+        )
     }
 
     /// `world_from_tile` for a batch of frames as row-major 4x4 matrices, on all threads.
@@ -203,22 +200,40 @@ impl Kinematics {
         angles: &[f64],
         out: &mut [f64],
     ) -> Result<(), KinematicsError> {
-        let row = 16 * self.n_tiles;
+        self.par_frames(
+            frames,
+            angles,
+            out,
+            16 * self.n_tiles,
+            "out (T * n_tiles * 16)",
+            |a, s, o| {
+                self.compose(a, s, None);
+                self.write_homogeneous(&s.poses, o);
+            },
+        )
+    }
+
+    /// Checks a batch of angle frames and its output, then runs `per_frame(angles, scratch, out_row)` for
+    /// every frame on the current rayon pool, one scratch per worker.
+    pub(super) fn par_frames(
+        &self,
+        frames: usize,
+        angles: &[f64],
+        out: &mut [f64],
+        row: usize,
+        what: &'static str,
+        per_frame: impl Fn(&[f64], &mut Scratch, &mut [f64]) + Sync,
+    ) -> Result<(), KinematicsError> {
         self.check_angles(angles, Some(frames))?;
-        check_len("out (T * n_tiles * 16)", frames * row, out.len())?;
+        check_len(what, frames * row, out.len())?;
         if row == 0 {
             return Ok(());
         }
-        out.par_chunks_mut(row)
-            .enumerate()
-            .map(|(f, o)| (o, &angles[f * self.n_hinges..(f + 1) * self.n_hinges]))
-            .for_each_init(
-                || self.scratch(),
-                |s, (o, a)| {
-                    self.compose(a, s, None);
-                    self.write_homogeneous(&s.poses, o);
-                },
-            );
+        let h = self.n_hinges;
+        out.par_chunks_mut(row).enumerate().for_each_init(
+            || self.scratch(),
+            |s, (f, o)| per_frame(&angles[f * h..(f + 1) * h], s, o),
+        );
         Ok(())
     }
 }

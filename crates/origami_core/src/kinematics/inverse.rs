@@ -139,17 +139,10 @@ impl Kinematics {
         angles: &[f64],
         out: &mut [f64],
     ) -> Result<(), KinematicsError> {
-        self.check_angles(angles, Some(frames))?;
         let row = 6 * self.loop_hinges.len();
-        check_len("out (T * L * 6)", frames * row, out.len())?;
-        if row == 0 {
-            return Ok(());
-        }
-        out.par_chunks_mut(row).enumerate().for_each_init(
-            || self.scratch(),
-            |s, (f, o)| self.residual(&angles[f * self.n_hinges..(f + 1) * self.n_hinges], o, s),
-        );
-        Ok(())
+        self.par_frames(frames, angles, out, row, "out (T * L * 6)", |a, s, o| {
+            self.residual(a, o, s)
+        })
     }
 
     fn residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {

@@ -78,7 +78,7 @@ impl Kinematics {
                 .map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
             let kin = &*self.inner;
             let scratch = &self.scratch;
-            without_gil(py, move || match frames {
+            without_gil(py, frames.is_some(), move || match frames {
                 None => match scratch.try_lock() {
                     Ok(mut s) => single(kin, src, dst, &mut s),
                     // Another thread is using the cached buffers: use fresh ones.

@@ -9,9 +9,15 @@ use pyo3::prelude::*;
 
 static POOL: RwLock<Option<Arc<rayon::ThreadPool>>> = RwLock::new(None);
 
-/// Runs `f` with the GIL released, inside the thread pool chosen by `set_num_threads`.
-pub fn without_gil<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> T {
-    let pool = POOL.read().ok().and_then(|p| p.clone());
+/// Runs `f` with the GIL released. With `parallel`, it runs inside the thread pool chosen by
+/// `set_num_threads`; serial work stays on the calling thread, because handing it to a pool costs more
+/// than a small frame.
+pub fn without_gil<T: Send>(py: Python<'_>, parallel: bool, f: impl FnOnce() -> T + Send) -> T {
+    let pool = if parallel {
+        POOL.read().ok().and_then(|p| p.clone())
+    } else {
+        None
+    };
     py.detach(move || match pool {
         Some(pool) => pool.install(f),
         None => f(),

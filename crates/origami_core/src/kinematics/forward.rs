@@ -13,6 +13,7 @@ pub struct Scratch {
     sin: Vec<f64>,
     cos: Vec<f64>,
     poses: Vec<Pose>,
+    placed: Vec<[f64; 3]>,
 }
 
 impl Kinematics {
@@ -24,6 +25,7 @@ impl Kinematics {
             sin: vec![0.0; n],
             cos: vec![1.0; n],
             poses: vec![IDENTITY; self.n_tiles],
+            placed: vec![[0.0; 3]; self.n_vertices],
         }
     }
 
@@ -52,22 +54,26 @@ impl Kinematics {
         &self,
         angles: &[f64],
         scratch: &mut Scratch,
-        mut out: Option<&mut [f64]>,
+        out: Option<&mut [f64]>,
     ) {
         let Scratch {
             step_angles,
             sin,
             cos,
             poses,
+            placed,
         } = scratch;
-        for (a, step) in step_angles.iter_mut().zip(&self.steps) {
-            *a = angles[step.hinge];
+        for (&a, &step) in angles.iter().zip(&self.hinge_step) {
+            if let Some(slot) = step_angles.get_mut(step) {
+                *slot = a;
+            }
         }
         kernel::sin_cos_slice::<FMA>(step_angles, sin, cos);
+        let with_vertices = out.is_some();
         for &r in &self.roots {
             poses[self.rank[r]] = IDENTITY;
-            if let Some(out) = out.as_deref_mut() {
-                self.place_vertices::<FMA>(self.rank[r], &IDENTITY, out);
+            if with_vertices {
+                self.place_vertices::<FMA>(self.rank[r], &IDENTITY, placed);
             }
         }
         let steps = self
@@ -78,19 +84,25 @@ impl Kinematics {
             .zip(cos.iter());
         for (((&(parent, child), joint), &s), &c) in steps {
             let pose = kernel::place::<FMA>(joint, &poses[parent], s, c);
-            if let Some(out) = out.as_deref_mut() {
-                self.place_vertices::<FMA>(child, &pose, out);
+            if with_vertices {
+                self.place_vertices::<FMA>(child, &pose, placed);
             }
             poses[child] = pose;
+        }
+        if let Some(out) = out {
+            for (o, &slot) in out.chunks_exact_mut(3).zip(&self.vertex_slot) {
+                o.copy_from_slice(&placed[slot]);
+            }
         }
     }
 
     /// Writes the vertices that the tile of rank `rank` places (a plain function, not a closure, so that
     /// it inlines into the FMA build).
     #[inline(always)]
-    fn place_vertices<const FMA: bool>(&self, rank: usize, pose: &Pose, out: &mut [f64]) {
-        for (v, p) in &self.owned[self.owned_start[rank]..self.owned_start[rank + 1]] {
-            out[3 * v..3 * v + 3].copy_from_slice(&kernel::apply::<FMA>(pose, p));
+    fn place_vertices<const FMA: bool>(&self, rank: usize, pose: &Pose, placed: &mut [[f64; 3]]) {
+        let range = self.owned_start[rank]..self.owned_start[rank + 1];
+        for (q, p) in placed[range.clone()].iter_mut().zip(&self.owned[range]) {
+            *q = kernel::apply::<FMA>(pose, p);
         }
     }
 
@@ -131,7 +143,11 @@ impl Kinematics {
     /// Writes rank-ordered poses as 4x4 matrices in tile order.
     fn write_homogeneous(&self, poses: &[Pose], out: &mut [f64]) {
         for (m, &r) in out.chunks_exact_mut(16).zip(&self.rank) {
-            m.copy_from_slice(&kernel::to_rigid(&poses[r]).to_homogeneous());
+            let p = &poses[r];
+            m.copy_from_slice(&[
+                p[0], p[1], p[2], p[9], p[3], p[4], p[5], p[10], p[6], p[7], p[8], p[11], 0.0, 0.0,
+                0.0, 1.0,
+            ]);
         }
     }
 

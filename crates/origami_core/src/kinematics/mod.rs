@@ -102,10 +102,16 @@ pub struct Kinematics {
     rank: Vec<usize>,
     /// Per step, the ranks of its parent and child.
     step_ranks: Vec<(usize, usize)>,
+    /// Per hinge, the step it drives (`usize::MAX` for loop hinges): angles are read in hinge order,
+    /// which streams the caller's array instead of gathering from it.
+    hinge_step: Vec<usize>,
     /// Vertices grouped by the rank of the tile that places them: rank r owns
     /// `owned[owned_start[r]..owned_start[r + 1]]`, so they are read in the order tiles are placed.
     owned_start: Vec<usize>,
-    owned: Vec<(usize, Vec3)>,
+    owned: Vec<Vec3>,
+    /// Where each vertex sits in `owned`: vertices are computed in placement order, then copied out in
+    /// vertex order, so the caller's array is written sequentially.
+    vertex_slot: Vec<usize>,
     // For the inverse.
     faces: Vec<Vec<usize>>,
     hinge_faces: Vec<[usize; 2]>,
@@ -209,15 +215,21 @@ impl Kinematics {
             owned_start[r + 1] += owned_start[r];
         }
         let mut fill = owned_start.clone();
-        let mut owned = vec![(0, Vec3::zeros()); vertex_tile.len()];
+        let mut owned = vec![Vec3::zeros(); vertex_tile.len()];
+        let mut vertex_slot = vec![0; vertex_tile.len()];
         for (v, &t) in vertex_tile.iter().enumerate() {
-            owned[fill[rank[t]]] = (v, pattern.vertices()[v]);
+            owned[fill[rank[t]]] = pattern.vertices()[v];
+            vertex_slot[v] = fill[rank[t]];
             fill[rank[t]] += 1;
         }
         let step_ranks = steps
             .iter()
             .map(|s| (rank[s.parent], rank[s.child]))
             .collect();
+        let mut hinge_step = vec![usize::MAX; hinges.len()];
+        for (i, s) in steps.iter().enumerate() {
+            hinge_step[s.hinge] = i;
+        }
         let hinge_pi_sign = hinges.iter().map(inverse::pi_sign).collect();
         Ok(Kinematics {
             n_vertices: pattern.n_vertices(),
@@ -236,8 +248,10 @@ impl Kinematics {
             vertex_tile,
             rank,
             step_ranks,
+            hinge_step,
             owned_start,
             owned,
+            vertex_slot,
             faces: pattern.faces().to_vec(),
             hinge_faces: hinges.iter().map(|h| h.faces).collect(),
             hinge_axis: hinges.iter().map(|h| h.axis_vertices).collect(),

@@ -70,10 +70,7 @@ fn single_frame(c: &mut Criterion) {
         let mut scratch = kin.scratch();
         group.throughput(Throughput::Elements(kin.n_tiles() as u64));
         group.bench_function(BenchmarkId::from_parameter(&name), |b| {
-            b.iter(|| {
-                kin.fold_into(black_box(&a), &mut out, &mut scratch)
-                    .expect("ok")
-            })
+            b.iter(|| kin.fold_into(black_box(&a), &mut out, &mut scratch).expect("ok"))
         });
     }
     group.finish();
@@ -82,8 +79,7 @@ fn single_frame(c: &mut Criterion) {
 fn batch(c: &mut Criterion) {
     let mut group = c.benchmark_group("fold_batch_miura_100x100");
     group.sample_size(10);
-    let pat =
-        Pattern::from_fold_str(&miura_fold(100, 100), &ParseOptions::default()).expect("valid");
+    let pat = Pattern::from_fold_str(&miura_fold(100, 100), &ParseOptions::default()).expect("valid");
     let kin = Kinematics::new(&pat, 0).expect("flat");
     let frames = 64;
     let a = angles(kin.n_hinges(), frames);

@@ -226,12 +226,8 @@ pub fn sin_cos_with(x: f64, madd: impl Fn(f64, f64, f64) -> f64) -> (f64, f64) {
     let k = shifted - SHIFT;
     let r = madd(-k, P3, madd(-k, P2, madd(-k, P1, x)));
     let r2 = r * r;
-    let s = r * SIN[1..]
-        .iter()
-        .fold(SIN[0], |acc, &coef| madd(acc, r2, coef));
-    let c = COS[1..]
-        .iter()
-        .fold(COS[0], |acc, &coef| madd(acc, r2, coef));
+    let s = r * SIN[1..].iter().fold(SIN[0], |acc, &coef| madd(acc, r2, coef));
+    let c = COS[1..].iter().fold(COS[0], |acc, &coef| madd(acc, r2, coef));
     let swap = quadrant & 1 == 1;
     let (sr, cr) = if swap { (c, s) } else { (s, c) };
     // sin flips sign in quadrants 2 and 3, cos in quadrants 1 and 2.

@@ -30,7 +30,12 @@ create_exception!(
     PyUserWarning,
     "Base class of every warning issued by origami."
 );
-create_exception!(origami, PatternWarning, OrigamiWarning, "A pattern loads, but something in it looks wrong (for example fold-angle signs that contradict M/V).");
+create_exception!(
+    origami,
+    PatternWarning,
+    OrigamiWarning,
+    "A pattern loads, but something in it looks wrong (for example fold-angle signs that contradict M/V)."
+);
 
 /// Converts a core error into the Python exception that represents it.
 pub trait ToPyErr {

@@ -27,10 +27,7 @@ fn channel_or_minus_one(c: Option<u32>) -> i64 {
     c.map_or(-1, i64::from)
 }
 
-fn pairs<'py>(
-    py: Python<'py>,
-    rows: impl ExactSizeIterator<Item = [usize; 2]>,
-) -> Bound<'py, PyArray2<i64>> {
+fn pairs<'py>(py: Python<'py>, rows: impl ExactSizeIterator<Item = [usize; 2]>) -> Bound<'py, PyArray2<i64>> {
     let n = rows.len();
     let flat: Vec<i64> = rows.flat_map(|[a, b]| [a as i64, b as i64]).collect();
     PyArray1::from_vec(py, flat)
@@ -57,12 +54,7 @@ impl Pattern {
     ///     Naming the offending vertex, edge, face or frame and the reason.
     #[staticmethod]
     #[pyo3(signature = (fold, *, frame=0, strict=false))]
-    fn from_fold(
-        py: Python<'_>,
-        fold: &Bound<'_, PyAny>,
-        frame: usize,
-        strict: bool,
-    ) -> PyResult<Self> {
+    fn from_fold(py: Python<'_>, fold: &Bound<'_, PyAny>, frame: usize, strict: bool) -> PyResult<Self> {
         let value = to_value(fold, "fold")?;
         let options = ParseOptions { frame, strict };
         let inner = py
@@ -84,10 +76,7 @@ impl Pattern {
     /// -------
     /// (H,) float64, rad in [-pi, pi]
     fn measured_fold_angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(
-            py,
-            origami_core::kinematics::measured_fold_angles(&self.inner),
-        )
+        PyArray1::from_vec(py, origami_core::kinematics::measured_fold_angles(&self.inner))
     }
 
     /// The FOLD dict of this pattern, with every key it did not interpret unchanged.
@@ -146,31 +135,20 @@ impl Pattern {
     /// list[str]: each edge's FOLD assignment letter.
     #[getter]
     fn edges_assignment(&self) -> Vec<&'static str> {
-        self.inner
-            .assignments()
-            .iter()
-            .map(|a| a.letter())
-            .collect()
+        self.inner.assignments().iter().map(|a| a.letter()).collect()
     }
     /// (E,) float64, rad: ``edges_foldAngle``, NaN where null or missing.
     #[getter]
     fn edges_fold_angle<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(
             py,
-            self.inner
-                .edge_fold_angles()
-                .iter()
-                .map(|a| nan_or(*a))
-                .collect(),
+            self.inner.edge_fold_angles().iter().map(|a| nan_or(*a)).collect(),
         )
     }
     /// (F,) int64: the tile of each face.
     #[getter]
     fn face_tiles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(
-            py,
-            self.inner.face_tiles().iter().map(|&t| t as i64).collect(),
-        )
+        PyArray1::from_vec(py, self.inner.face_tiles().iter().map(|&t| t as i64).collect())
     }
     /// list[list[int]]: the faces of each tile, ascending.
     #[getter]
@@ -180,10 +158,7 @@ impl Pattern {
     /// (H,) int64: the FOLD edge index of each hinge.
     #[getter]
     fn hinge_edges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        PyArray1::from_vec(
-            py,
-            self.inner.hinges().iter().map(|h| h.edge as i64).collect(),
-        )
+        PyArray1::from_vec(py, self.inner.hinges().iter().map(|h| h.edge as i64).collect())
     }
     /// (H, 2) int64: the two tiles of each hinge (the tile of the lower face first).
     #[getter]
@@ -248,11 +223,7 @@ impl Pattern {
     fn hinge_stiffness<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(
             py,
-            self.inner
-                .hinges()
-                .iter()
-                .map(|h| nan_or(h.stiffness))
-                .collect(),
+            self.inner.hinges().iter().map(|h| nan_or(h.stiffness)).collect(),
         )
     }
     /// (H,) float64, N m s/rad: hinge damping, NaN where not set.
@@ -260,11 +231,7 @@ impl Pattern {
     fn hinge_damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(
             py,
-            self.inner
-                .hinges()
-                .iter()
-                .map(|h| nan_or(h.damping))
-                .collect(),
+            self.inner.hinges().iter().map(|h| nan_or(h.damping)).collect(),
         )
     }
     /// (H,) float64, rad: hinge rest angle, NaN where not set.
@@ -272,11 +239,7 @@ impl Pattern {
     fn hinge_rest_angle<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(
             py,
-            self.inner
-                .hinges()
-                .iter()
-                .map(|h| nan_or(h.rest_angle))
-                .collect(),
+            self.inner.hinges().iter().map(|h| nan_or(h.rest_angle)).collect(),
         )
     }
     /// (H, 2) float64, rad: [min, max] fold-angle limits, NaN where not set.
@@ -289,29 +252,20 @@ impl Pattern {
             .iter()
             .flat_map(|h| h.limits.unwrap_or([f64::NAN, f64::NAN]))
             .collect();
-        PyArray1::from_vec(py, flat)
-            .reshape([h, 2])
-            .expect("2 per hinge")
+        PyArray1::from_vec(py, flat).reshape([h, 2]).expect("2 per hinge")
     }
     /// (F,) float64, metres: ``faces_origami:thickness``, NaN where not set.
     #[getter]
     fn face_thickness<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(
             py,
-            self.inner
-                .face_thickness()
-                .iter()
-                .map(|x| nan_or(*x))
-                .collect(),
+            self.inner.face_thickness().iter().map(|x| nan_or(*x)).collect(),
         )
     }
     /// (F,) float64, kg: ``faces_origami:mass``, NaN where not set.
     #[getter]
     fn face_mass<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(
-            py,
-            self.inner.face_mass().iter().map(|x| nan_or(*x)).collect(),
-        )
+        PyArray1::from_vec(py, self.inner.face_mass().iter().map(|x| nan_or(*x)).collect())
     }
     /// str: the file's ``frame_unit`` ("unit" when missing).
     #[getter]

@@ -53,10 +53,7 @@ fn get_num_threads() -> usize {
 }
 
 /// A C-contiguous float64 view of `obj`: zero-copy when it already is one, else converted by numpy.
-pub fn f64_array<'py>(
-    obj: &Bound<'py, PyAny>,
-    name: &str,
-) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+pub fn f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
     if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
         if arr.is_c_contiguous() {
             return Ok(arr.readonly());
@@ -74,10 +71,7 @@ pub fn f64_array<'py>(
 }
 
 /// Checks that an `out=` array has exactly `shape`, is float64, C-contiguous and writable.
-pub fn check_out<'py>(
-    out: &Bound<'py, PyAny>,
-    shape: &[usize],
-) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn check_out<'py>(out: &Bound<'py, PyAny>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let arr = out
         .cast::<PyArrayDyn<f64>>()
         .map_err(|_| PyTypeError::new_err("out must be a float64 numpy array"))?;

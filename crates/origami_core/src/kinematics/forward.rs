@@ -145,8 +145,7 @@ impl Kinematics {
         for (m, &r) in out.chunks_exact_mut(16).zip(&self.rank) {
             let p = &poses[r];
             m.copy_from_slice(&[
-                p[0], p[1], p[2], p[9], p[3], p[4], p[5], p[10], p[6], p[7], p[8], p[11], 0.0, 0.0,
-                0.0, 1.0,
+                p[0], p[1], p[2], p[9], p[3], p[4], p[5], p[10], p[6], p[7], p[8], p[11], 0.0, 0.0, 0.0, 1.0,
             ]);
         }
     }
@@ -191,12 +190,7 @@ impl Kinematics {
     /// Vertex coordinates for a batch of frames, on all threads of the current rayon pool.
     ///
     /// `frames`: T. `angles`: (T * H,) rad, row-major (T, H). `out`: (T * V * 3,) metres, row-major (T, V, 3).
-    pub fn fold_batch(
-        &self,
-        frames: usize,
-        angles: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), KinematicsError> {
+    pub fn fold_batch(&self, frames: usize, angles: &[f64], out: &mut [f64]) -> Result<(), KinematicsError> {
         self.par_frames(
             frames,
             angles,
@@ -254,11 +248,7 @@ impl Kinematics {
     }
 }
 
-pub(super) fn check_len(
-    what: &'static str,
-    expected: usize,
-    found: usize,
-) -> Result<(), KinematicsError> {
+pub(super) fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), KinematicsError> {
     if expected == found {
         Ok(())
     } else {

@@ -123,11 +123,7 @@ impl Kinematics {
         scratch: &mut Scratch,
     ) -> Result<(), KinematicsError> {
         self.check_angles(angles, None)?;
-        check_len(
-            "out (6 per loop hinge)",
-            6 * self.loop_hinges.len(),
-            out.len(),
-        )?;
+        check_len("out (6 per loop hinge)", 6 * self.loop_hinges.len(), out.len())?;
         self.residual(angles, out, scratch);
         Ok(())
     }

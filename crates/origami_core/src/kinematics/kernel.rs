@@ -41,14 +41,7 @@ impl Joint {
         let w = a * a.dot(&u) - u;
         Joint {
             a: [a.x, a.y, a.z],
-            aa: [
-                a.x * a.x,
-                a.x * a.y,
-                a.x * a.z,
-                a.y * a.y,
-                a.y * a.z,
-                a.z * a.z,
-            ],
+            aa: [a.x * a.x, a.x * a.y, a.x * a.z, a.y * a.y, a.y * a.z, a.z * a.z],
             a_cross_p: [acp.x, acp.y, acp.z],
             w: [w.x, w.y, w.z],
         }
@@ -94,11 +87,7 @@ pub(crate) fn place<const FMA: bool>(j: &Joint, p: &Pose, s: f64, c: f64) -> Pos
         for k in 0..3 {
             out[3 * i + k] = madd::<FMA>(p0, l[k], madd::<FMA>(p1, l[3 + k], p2 * l[6 + k]));
         }
-        out[9 + i] = madd::<FMA>(
-            p0,
-            u[0],
-            madd::<FMA>(p1, u[1], madd::<FMA>(p2, u[2], p[9 + i])),
-        );
+        out[9 + i] = madd::<FMA>(p0, u[0], madd::<FMA>(p1, u[1], madd::<FMA>(p2, u[2], p[9 + i])));
     }
     out
 }

@@ -222,10 +222,7 @@ impl Kinematics {
             vertex_slot[v] = fill[rank[t]];
             fill[rank[t]] += 1;
         }
-        let step_ranks = steps
-            .iter()
-            .map(|s| (rank[s.parent], rank[s.child]))
-            .collect();
+        let step_ranks = steps.iter().map(|s| (rank[s.parent], rank[s.child])).collect();
         let mut hinge_step = vec![usize::MAX; hinges.len()];
         for (i, s) in steps.iter().enumerate() {
             hinge_step[s.hinge] = i;

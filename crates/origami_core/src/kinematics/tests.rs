@@ -68,10 +68,7 @@ fn assert_tiles_rigid(pat: &Pattern, kin: &Kinematics, angles: &[f64]) {
             for j in i + 1..vs.len() {
                 let d0 = (flat[vs[i]] - flat[vs[j]]).norm();
                 let d1 = (folded[i] - folded[j]).norm();
-                assert!(
-                    (d0 - d1).abs() < 1e-12 * (1.0 + d0),
-                    "tile {t}: {d0} vs {d1}"
-                );
+                assert!((d0 - d1).abs() < 1e-12 * (1.0 + d0), "tile {t}: {d0} vs {d1}");
             }
         }
         // A rigid motion, not a reflection.

@@ -92,10 +92,7 @@ fn array<'a>(map: &'a Obj, key: &str) -> Result<Option<&'a [Value]>, PatternErro
     match map.get(key) {
         None | Some(Value::Null) => Ok(None),
         Some(Value::Array(a)) => Ok(Some(a)),
-        Some(other) => Err(field(
-            key,
-            format!("expected an array, found {}", kind(other)),
-        )),
+        Some(other) => Err(field(key, format!("expected an array, found {}", kind(other)))),
     }
 }
 
@@ -190,12 +187,7 @@ fn is_folded_form(map: &Obj) -> bool {
     }
 }
 
-fn check_parallel_lengths(
-    map: &Obj,
-    nv: usize,
-    ne: Option<usize>,
-    nf: usize,
-) -> Result<(), PatternError> {
+fn check_parallel_lengths(map: &Obj, nv: usize, ne: Option<usize>, nf: usize) -> Result<(), PatternError> {
     for (key, value) in map.iter() {
         let Value::Array(a) = value else { continue };
         let (reference, expected) = if key.starts_with("vertices_") {
@@ -236,10 +228,7 @@ fn parse_vertices(map: &Obj, scale: f64) -> Result<(Vec<Vec3>, usize), PatternEr
     for (i, v) in raw.iter().enumerate() {
         let err = |reason: String| PatternError::Vertex { index: i, reason };
         let Value::Array(c) = v else {
-            return Err(err(format!(
-                "expected a coordinate array, found {}",
-                kind(v)
-            )));
+            return Err(err(format!("expected a coordinate array, found {}", kind(v))));
         };
         if !(c.len() == 2 || c.len() == 3) {
             return Err(err(format!(
@@ -267,7 +256,10 @@ fn parse_vertices(map: &Obj, scale: f64) -> Result<(Vec<Vec3>, usize), PatternEr
 fn parse_faces(map: &Obj, nv: usize) -> Result<Vec<Vec<usize>>, PatternError> {
     let key = "faces_vertices";
     let raw = array(map, key)?.ok_or_else(|| {
-        field(key, "is missing: origami needs the faces (tiles) of the pattern; export them with your editor")
+        field(
+            key,
+            "is missing: origami needs the faces (tiles) of the pattern; export them with your editor",
+        )
     })?;
     let mut faces = Vec::with_capacity(raw.len());
     for (f, v) in raw.iter().enumerate() {
@@ -288,9 +280,7 @@ fn parse_faces(map: &Obj, nv: usize) -> Result<Vec<Vec<usize>>, PatternError> {
         for x in ids {
             let i = index(x).map_err(|r| err(format!("vertex index: {r}")))?;
             if i >= nv {
-                return Err(err(format!(
-                    "vertex index {i} is out of range ({nv} vertices)"
-                )));
+                return Err(err(format!("vertex index {i} is out of range ({nv} vertices)")));
             }
             if face.contains(&i) {
                 return Err(err(format!("lists vertex {i} twice")));
@@ -323,9 +313,7 @@ fn parse_edges(map: &Obj, nv: usize) -> Result<Option<Vec<[usize; 2]>>, PatternE
         for (k, x) in pair.iter().enumerate() {
             let i = index(x).map_err(|r| err(format!("vertex index: {r}")))?;
             if i >= nv {
-                return Err(err(format!(
-                    "vertex index {i} is out of range ({nv} vertices)"
-                )));
+                return Err(err(format!("vertex index {i} is out of range ({nv} vertices)")));
             }
             ends[k] = i;
         }
@@ -359,10 +347,7 @@ fn derive_edges(faces: &[Vec<usize>]) -> Vec<[usize; 2]> {
 }
 
 /// For each edge, the faces on it with the direction each runs along it (true: from `edge[0]` to `edge[1]`).
-fn edge_faces(
-    faces: &[Vec<usize>],
-    edges: &[[usize; 2]],
-) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
+fn edge_faces(faces: &[Vec<usize>], edges: &[[usize; 2]]) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
     let lookup: HashMap<(usize, usize), usize> = edges
         .iter()
         .enumerate()
@@ -465,11 +450,7 @@ fn parse_fold_angles(map: &Obj, ne: usize) -> Result<Vec<Option<f64>>, PatternEr
 }
 
 /// Union-find over faces welded by `J` edges; tiles numbered by their lowest face.
-fn weld_tiles(
-    nf: usize,
-    edges: &[[usize; 2]],
-    welds: &[(usize, usize)],
-) -> (Vec<usize>, Vec<Vec<usize>>) {
+fn weld_tiles(nf: usize, edges: &[[usize; 2]], welds: &[(usize, usize)]) -> (Vec<usize>, Vec<Vec<usize>>) {
     let _ = edges;
     let mut parent: Vec<usize> = (0..nf).collect();
     fn find(parent: &mut [usize], mut x: usize) -> usize {
@@ -528,9 +509,7 @@ fn per_entry<T>(
             if v.is_null() {
                 Ok(None)
             } else {
-                parse(v)
-                    .map(Some)
-                    .map_err(|r| element(i, format!("{key} {r}")))
+                parse(v).map(Some).map_err(|r| element(i, format!("{key} {r}")))
             }
         })
         .collect()
@@ -582,10 +561,7 @@ fn limits_deg(v: &Value) -> Result<[f64; 2], String> {
             }
             Ok([lo, hi])
         }
-        other => Err(format!(
-            "expected [min, max] in degrees, found {}",
-            kind(other)
-        )),
+        other => Err(format!("expected [min, max] in degrees, found {}", kind(other))),
     }
 }
 
@@ -667,8 +643,7 @@ impl Pattern {
     /// assert!((pat.vertices()[1].x - 0.01).abs() < 1e-15); // metres
     /// ```
     pub fn from_fold_str(text: &str, options: &ParseOptions) -> Result<Self, PatternError> {
-        let value: Value =
-            serde_json::from_str(text).map_err(|e| PatternError::Json(e.to_string()))?;
+        let value: Value = serde_json::from_str(text).map_err(|e| PatternError::Json(e.to_string()))?;
         Self::from_fold_value(value, options)
     }
 
@@ -738,13 +713,11 @@ impl Pattern {
             let err = |reason: String| PatternError::Edge { index: e, reason };
             match on.len() {
                 0 => return Err(err("borders no face".into())),
-                1 if a.is_crease() || a == Assignment::Join => {
-                    return Err(err(format!(
-                        "is assigned {} but borders only face {}; a hinge needs two faces (use B for a boundary)",
-                        a.letter(),
-                        on[0].0
-                    )))
-                }
+                1 if a.is_crease() || a == Assignment::Join => return Err(err(format!(
+                    "is assigned {} but borders only face {}; a hinge needs two faces (use B for a boundary)",
+                    a.letter(),
+                    on[0].0
+                ))),
                 2 if a.is_crease() || a == Assignment::Join => {
                     if on[0].1 == on[1].1 {
                         return Err(err(format!(
@@ -787,9 +760,7 @@ impl Pattern {
             ] {
                 if let Some(c) = ch {
                     if let Some(other) = owner.insert(c, e) {
-                        return Err(err(format!(
-                            "{what} channel {c} is also used by edge {other}"
-                        )));
+                        return Err(err(format!("{what} channel {c} is also used by edge {other}")));
                     }
                 }
             }
@@ -800,9 +771,7 @@ impl Pattern {
             });
             match (kind, fields.actuator[e]) {
                 (HingeKind::Actuated, None) => {
-                    return Err(err(
-                        "is an actuated hinge without edges_origami:actuator".into()
-                    ))
+                    return Err(err("is an actuated hinge without edges_origami:actuator".into()))
                 }
                 (k @ (HingeKind::Free | HingeKind::Spring), Some(c)) => {
                     return Err(err(format!(
@@ -904,8 +873,7 @@ impl Pattern {
         let tile_vertices = tile_faces
             .iter()
             .map(|fs| {
-                let mut vs: Vec<usize> =
-                    fs.iter().flat_map(|&f| faces[f].iter().copied()).collect();
+                let mut vs: Vec<usize> = fs.iter().flat_map(|&f| faces[f].iter().copied()).collect();
                 vs.sort_unstable();
                 vs.dedup();
                 vs

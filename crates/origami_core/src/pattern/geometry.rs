@@ -113,11 +113,7 @@ pub(super) fn check_duplicate_vertices(vertices: &[Vec3]) -> Result<(), PatternE
 }
 
 fn any_perpendicular(n: &Vec3) -> Vec3 {
-    let helper = if n.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
+    let helper = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
     n.cross(&helper).normalize()
 }
 

@@ -84,9 +84,7 @@ impl PatternError {
             PatternError::Edge { index, .. } => Some(("edge", *index)),
             PatternError::Face { index, .. } => Some(("face", *index)),
             PatternError::Frame { index, .. } => Some(("frame", *index)),
-            PatternError::Json(_) | PatternError::Field { .. } | PatternError::Length { .. } => {
-                None
-            }
+            PatternError::Json(_) | PatternError::Field { .. } | PatternError::Length { .. } => None,
         }
     }
 }

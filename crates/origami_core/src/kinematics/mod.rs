@@ -335,6 +335,17 @@ impl Kinematics {
     }
 }
 
+/// Whether no value is NaN or infinite: a branch-free test on the exponent bits, in chunks the compiler
+/// vectorises, since it runs on every call.
+fn all_finite(values: &[f64]) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    values.chunks(16).all(|c| {
+        c.iter()
+            .fold(0u64, |acc, v| acc | u64::from(v.to_bits() & EXPONENT == EXPONENT))
+            == 0
+    })
+}
+
 fn check_values(
     values: &[f64],
     row: usize,
@@ -349,6 +360,9 @@ fn check_values(
             expected,
             found: values.len(),
         });
+    }
+    if all_finite(values) {
+        return Ok(());
     }
     if let Some((i, &value)) = values.iter().enumerate().find(|(_, a)| !a.is_finite()) {
         let (frame, index) = i.checked_div(row).map_or((0, i), |f| (f, i % row));

@@ -713,11 +713,13 @@ impl Pattern {
             let err = |reason: String| PatternError::Edge { index: e, reason };
             match on.len() {
                 0 => return Err(err("borders no face".into())),
-                1 if a.is_crease() || a == Assignment::Join => return Err(err(format!(
+                1 if a.is_crease() || a == Assignment::Join => {
+                    return Err(err(format!(
                     "is assigned {} but borders only face {}; a hinge needs two faces (use B for a boundary)",
                     a.letter(),
                     on[0].0
-                ))),
+                )))
+                }
                 2 if a.is_crease() || a == Assignment::Join => {
                     if on[0].1 == on[1].1 {
                         return Err(err(format!(

@@ -4,13 +4,18 @@ Run as ``python benches/bench_kinematics.py [--quick] [--json PATH]``. Needs ``p
 ``bench`` extra). Every method is checked against ``Kinematics.fold`` / ``Kinematics.tile_poses`` before it is
 timed. Times are medians of several repetitions of `time.perf_counter_ns`, after a warm-up.
 
-- ours: ``kin.fold`` on one frame (1 thread), and on a batch of T frames with 1 thread and with all threads,
-  always into preallocated ``out=`` arrays. ``kin.tile_poses`` on one frame is shown too, since it is what
-  MuJoCo's ``mj_kinematics`` computes (poses only, no vertices).
+- ours: ``kin.fold`` on one frame, once with ``set_num_threads(1)`` and once with the default pool (a single
+  frame always runs on the calling thread, so the two should agree); on a batch of T frames with 1
+  thread and with all threads; always into preallocated ``out=`` arrays. ``kin.tile_poses`` on one frame is
+  shown too, since poses (no vertices) are what MuJoCo's ``mj_kinematics`` computes.
 - numpy: the same rule vectorised over the T frames and over all tiles of one BFS depth level at a time.
-- MuJoCo: one body per tile, nested as in ``kin.tree``, one hinge joint per tree step; ``mj_kinematics`` is
-  called once per frame from a Python loop (qpos copied in each frame), and also 200 times on a fixed qpos to
-  give the bare per-call cost.
+- MuJoCo: one body per tile, nested as in ``kin.tree``, one hinge joint per tree step, written as MJCF
+  text and compiled with ``MjModel.from_xml_string`` (about 35 s for the 10,000-body, 198-level Miura
+  tree; building through ``MjSpec`` was slower). Checked against ``tile_poses`` (xpos, xmat).
+  ``mj_kinematics`` is called once per frame from a Python loop (qpos copied in each frame), and also 200
+  times on a fixed qpos for the bare per-call cost. MuJoCo runs single-threaded.
+
+On a shared machine the numbers, thread scaling above all, are noisy.
 """
 
 from __future__ import annotations
@@ -24,12 +29,14 @@ import os
 import pathlib
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
 import origami
 from origami.generate import miura_ori
 
@@ -84,8 +91,10 @@ class NumpyKinematics:
 
     A tree step (parent, child, hinge) is the rotation by ``sign * angle`` about the unit hinge axis through
     its first vertex p: ``R = I + sin K + (1 - cos) K^2`` (Rodrigues), ``t = p - R p``; then
-    ``world_from_child = world_from_parent @ (R, t)``. Poses are kept as (T, n_tiles, 3, 3) rotations and
-    (T, n_tiles, 3) translations.
+    ``world_from_child = world_from_parent @ (R, t)``. Each level is one batch of (n_level, T, 3, 3) matmuls;
+    poses are kept tile-major, (n_tiles, T, 3, 3) rotations and (n_tiles, T, 3) translations, because
+    gathering whole (T, 3, 3) blocks per parent measured ~1.5x faster than the frame-major (T, n_tiles, ...)
+    layout. Work arrays are allocated once per batch size.
     """
 
     def __init__(self, pat: origami.Pattern, kin: origami.Kinematics) -> None:
@@ -116,28 +125,52 @@ class NumpyKinematics:
         self.levels = [slice(a, b) for a, b in itertools.pairwise(edges) if b > a]
         self.vertex_tiles = np.asarray(kin.vertex_tiles)
         self.verts = verts
+        self._frames = -1
+        self._buf: dict[str, np.ndarray] = {}
+
+    def _buffers(self, frames: int) -> dict[str, np.ndarray]:
+        """Work arrays for a batch of `frames`, allocated once and reused (as ours reuses ``out=``)."""
+        if self._frames != frames:
+            n, nv = self.n_tiles, len(self.vertex_tiles)
+            self._buf = {
+                "rot": np.empty((n, frames, 3, 3)),
+                "trans": np.empty((n, frames, 3)),
+                "rot_v": np.empty((nv, frames, 3, 3)),
+                "trans_v": np.empty((nv, frames, 3)),
+                "x_v": np.empty((nv, frames, 3)),
+            }
+            self._frames = frames
+        return self._buf
 
     def poses(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T, H) angles -> world_from_tile: (T, n_tiles, 3, 3) rotations, (T, n_tiles, 3) translations."""
-        frames = angles.shape[0]
-        theta = angles[:, self.hinge] * self.sign  # (T, S)
+        """(T, H) angles -> world_from_tile: (n_tiles, T, 3, 3) rotations, (n_tiles, T, 3) translations."""
+        buf = self._buffers(angles.shape[0])
+        rot, trans = buf["rot"], buf["trans"]
+        theta = (angles[:, self.hinge] * self.sign).T  # (S, T)
         sin, omc = np.sin(theta), 1.0 - np.cos(theta)
-        rot = np.empty((frames, self.n_tiles, 3, 3))
         rot[:] = np.eye(3)
-        trans = np.zeros((frames, self.n_tiles, 3))
+        trans[:] = 0.0
         for sl in self.levels:
-            r_loc = np.eye(3) + sin[:, sl, None, None] * self.k[sl] + omc[:, sl, None, None] * self.k2[sl]
-            t_loc = self.p[sl] - np.einsum("tnij,nj->tni", r_loc, self.p[sl])
-            r_par = rot[:, self.parent[sl]]
-            rot[:, self.child[sl]] = r_par @ r_loc
-            trans[:, self.child[sl]] = np.einsum("tnij,tnj->tni", r_par, t_loc) + trans[:, self.parent[sl]]
+            k, k2, p = self.k[sl, None], self.k2[sl, None], self.p[sl]  # (n, 1, 3, 3), (n, 1, 3, 3), (n, 3)
+            r_loc = np.eye(3) + sin[sl, :, None, None] * k + omc[sl, :, None, None] * k2  # (n, T, 3, 3)
+            t_loc = p[:, None] - np.einsum("ntij,nj->nti", r_loc, p)
+            r_par = rot[self.parent[sl]]
+            rot[self.child[sl]] = r_par @ r_loc
+            trans[self.child[sl]] = np.einsum("ntij,ntj->nti", r_par, t_loc) + trans[self.parent[sl]]
         return rot, trans
 
-    def fold(self, angles: np.ndarray) -> np.ndarray:
+    def fold(self, angles: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """(T, H) angles -> (T, V, 3) folded vertex coordinates, metres."""
         rot, trans = self.poses(angles)
-        vt = self.vertex_tiles
-        return np.einsum("tvij,vj->tvi", rot[:, vt], self.verts) + trans[:, vt]
+        buf = self._buffers(angles.shape[0])
+        rot_v = np.take(rot, self.vertex_tiles, axis=0, out=buf["rot_v"])
+        trans_v = np.take(trans, self.vertex_tiles, axis=0, out=buf["trans_v"])
+        x_v = np.einsum("vtij,vj->vti", rot_v, self.verts, out=buf["x_v"])  # (V, T, 3)
+        x_v += trans_v
+        if out is None:
+            out = np.empty((angles.shape[0], len(self.vertex_tiles), 3))
+        out[:] = x_v.transpose(1, 0, 2)  # a copy into (T, V, 3) beats einsum writing strided output ~2x
+        return out
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -262,8 +295,9 @@ def bench_pattern(
     # --- correctness: numpy and MuJoCo against ours --------------------------------------------------------
     npk = NumpyKinematics(pat, kin)
     check = batch[: min(frames, 16)]
-    err_np = float(np.abs(npk.fold(check) - kin.fold(check)).max())
-    if not np.allclose(npk.fold(check), kin.fold(check), rtol=0.0, atol=ATOL_COORDS_M):
+    ref, got = kin.fold(check), npk.fold(check)
+    err_np = float(np.abs(got - ref).max())
+    if not np.allclose(got, ref, rtol=0.0, atol=ATOL_COORDS_M):
         raise AssertionError(f"{name}: numpy differs from kin.fold by {err_np:.3g} m")
     res["numpy_levels"] = len(npk.levels)
     res["numpy_max_err_m"] = err_np
@@ -283,8 +317,7 @@ def bench_pattern(
     pose1 = np.empty((n_tiles, 4, 4))
     outb = np.empty((frames, n_verts, 3))
     timings: dict[str, dict[str, Any]] = {}
-    # Single frames: with set_num_threads(1) the call is handed to that 1-thread pool's worker (pool.install);
-    # with the default pool (None) it runs on the calling thread. Both are one core; both are reported.
+    # Single frames run on the calling thread whatever the pool; both settings are reported as a check.
     origami.set_num_threads(1)
     timings[ONE_POOL1] = measure(lambda: kin.fold(single, out=out1), reps=reps, min_rep_s=min_rep_s)
     origami.set_num_threads(None)
@@ -301,7 +334,8 @@ def bench_pattern(
     origami.set_num_threads(None)
 
     # --- numpy ---------------------------------------------------------------------------------------------
-    timings[f"numpy, T={frames}"] = measure(lambda: npk.fold(batch), reps=reps, min_rep_s=min_rep_s)
+    outn = np.empty((frames, n_verts, 3))
+    timings[f"numpy, T={frames}"] = measure(lambda: npk.fold(batch, out=outn), reps=reps, min_rep_s=min_rep_s)
 
     # --- MuJoCo (single-threaded) -------------------------------------------------------------------------
     qbatch = mj.qpos_of(batch)
@@ -390,7 +424,21 @@ def machine() -> dict[str, Any]:
         pass
     import mujoco
 
+    core = pathlib.Path(origami._core.__file__)
+    built = datetime.datetime.fromtimestamp(core.stat().st_mtime, datetime.timezone.utc)
+    try:
+        repo = pathlib.Path(__file__).resolve().parent.parent
+        head = subprocess.run(
+            ["git", "-C", str(repo), "log", "-1", "--format=%h %cI"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        head = "unknown"
     return {
+        "origami_core_built_utc": built.strftime("%Y-%m-%d %H:%M:%S UTC"),
+        "git_head": head,
         "processor": platform.processor(),
         "cpu_count": os.cpu_count(),
         "cpu_model": model,
@@ -409,6 +457,7 @@ def print_report(info: dict[str, Any], results: list[dict[str, Any]], quick: boo
         f"mujoco {info['mujoco']}, origami {info['origami']}"
     )
     print(f"date: {info['date_utc']}{'  (--quick)' if quick else ''}")
+    print(f"origami extension built {info['origami_core_built_utc']}; repo HEAD {info['git_head']}")
     print()
     print("| pattern | tiles | method | ns/tile/frame | frames/s |")
     print("|---|---:|---|---:|---:|")
@@ -436,32 +485,26 @@ def print_report(info: dict[str, Any], results: list[dict[str, Any]], quick: boo
     single = by[ONE_POOL1]["ns_per_tile_frame"]
     caller = by[ONE_CALLER]["ns_per_tile_frame"]
     scale = r["ours_allthreads_over_1thread"]
-    checks = [
-        (
-            f"<= 15 ns/tile/frame single frame on one core: {single:.2f} (set_num_threads(1)), "
-            f"{caller:.2f} (caller thread)",
-            min(single, caller) <= 15.0,
-        ),
-        (
-            f">= 2x faster than mj_kinematics per tile: {r['mujoco_bare_over_ours_fold_single']:.2f}x, "
-            f"{r['mujoco_bare_over_ours_fold_single_caller']:.2f}x",
-            max(r["mujoco_bare_over_ours_fold_single"], r["mujoco_bare_over_ours_fold_single_caller"]) >= 2.0,
-        ),
-        (
-            f">= 20x faster than numpy on batches: {r['ours_1thread_over_numpy_batch']:.1f}x (1 thread), "
-            f"{r['ours_allthreads_over_numpy_batch']:.1f}x ({r['threads']} threads)",
-            r["ours_1thread_over_numpy_batch"] >= 20.0,
-        ),
-        (
-            f"near-linear thread scaling: {scale:.2f}x on {r['threads']} threads "
-            f"({100 * scale / r['threads']:.0f}% efficiency)",
-            scale >= 0.8 * r["threads"],
-        ),
+
+    def mark(ok: bool) -> str:
+        return "met" if ok else "MISSED"
+
+    mj1, mjc = r["mujoco_bare_over_ours_fold_single"], r["mujoco_bare_over_ours_fold_single_caller"]
+    np1, npn = r["ours_1thread_over_numpy_batch"], r["ours_allthreads_over_numpy_batch"]
+    lines = [
+        f"<= 15 ns/tile/frame, single frame, one core: {single:.2f} with set_num_threads(1) "
+        f"[{mark(single <= 15)}], {caller:.2f} on the caller thread [{mark(caller <= 15)}]",
+        f">= 2x faster than mj_kinematics per tile: {mj1:.2f}x with set_num_threads(1) [{mark(mj1 >= 2)}], "
+        f"{mjc:.2f}x on the caller thread [{mark(mjc >= 2)}]",
+        f">= 20x faster than numpy on batches: {np1:.1f}x on 1 thread [{mark(np1 >= 20)}], "
+        f"{npn:.1f}x on {r['threads']} threads [{mark(npn >= 20)}]",
+        f"near-linear thread scaling: {scale:.2f}x on {r['threads']} threads "
+        f"({100 * scale / r['threads']:.0f}% efficiency) [{mark(scale >= 0.8 * r['threads'])}]",
     ]
     print()
     print(f"Targets, {big['pattern']} ({big['tiles']} tiles):")
-    for text, ok in checks:
-        print(f"- [{'met' if ok else 'MISSED'}] {text}")
+    for line in lines:
+        print(f"- {line}")
     print()
     for res in results:
         b, e = res["mujoco_build_s"], res["mujoco_max_err"]

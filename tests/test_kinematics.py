@@ -793,3 +793,77 @@ def test_box_pleat_pyramid_in_xz_plane(fold_fixture: Callable[[str], Path]) -> N
     # Every crease of the pleated grid meets an interior vertex: folding a few alone cannot close.
     np.testing.assert_array_equal(k.closure_residual(np.zeros(p.n_hinges)), 0.0)
     assert np.abs(k.closure_residual(a)).max() > 1e-6
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Consistent reconstruction
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _line_fold(p: Pattern, line: str, angle: float) -> np.ndarray:
+    truth = np.zeros(p.n_hinges)
+    truth[sheet_line_hinges(line)] = angle
+    return truth
+
+
+def test_reconstruct_keeps_consistent_states_and_tree_patterns() -> None:
+    p, k = bundled("sheet16"), kin("sheet16")
+    truth = _line_fold(p, "y = x", 1.2)
+    np.testing.assert_allclose(k.reconstruct(truth), truth, atol=1e-12)
+    # Without loops there is nothing to reconcile: the measurement comes back unchanged.
+    tetra = kin("tetra4")
+    measured = np.array([0.3, -1.0, 2.0])
+    np.testing.assert_array_equal(tetra.reconstruct(measured), measured)
+
+
+def test_reconstruct_beats_the_plain_tree_on_the_papers_noise() -> None:
+    # The paper's raw sensor noise: 12 mOhm std at 6 mOhm/deg, i.e. 2 deg std on every hinge.
+    p, k = bundled("sheet16"), kin("sheet16")
+    rng = np.random.default_rng(7)
+    lines = list(SHEET_LINES_MM)
+    truths = np.array([_line_fold(p, lines[i % 4], rng.uniform(-2.5, 2.5)) for i in range(200)])
+    measured = truths + rng.normal(0.0, np.radians(2.0), truths.shape)
+    consistent, info = k.reconstruct(measured, full_output=True)
+    assert consistent.shape == measured.shape
+    assert np.all(info["residual_before"] > 1e-4)
+    assert np.all(info["residual_after"] < 1e-6)
+    np.testing.assert_allclose(k.closure_residual(consistent), 0.0, atol=1e-6)
+
+    def angle_rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean((a - truths) ** 2)))
+
+    def vertex_rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.sum((k.fold(a) - k.fold(truths)) ** 2, axis=-1))))
+
+    assert angle_rms(consistent) < 0.8 * angle_rms(measured)
+    assert vertex_rms(consistent) < 0.8 * vertex_rms(measured)
+
+
+def test_reconstruct_batch_warm_starts_and_matches_single_frames() -> None:
+    p, k = bundled("sheet16"), kin("sheet16")
+    rng = np.random.default_rng(3)
+    truth = _line_fold(p, "x = 20", 0.8)
+    frames = truth + rng.normal(0.0, 0.03, (5, p.n_hinges))
+    batch, info = k.reconstruct(frames, full_output=True)
+    for t in range(5):
+        single = k.reconstruct(frames[t], initial=batch[t - 1] if t else None)
+        np.testing.assert_allclose(single, batch[t], atol=1e-9)
+    assert info["iterations"].shape == (5,)
+
+
+def test_reconstruct_weights_pin_trusted_sensors() -> None:
+    p, k = bundled("sheet16"), kin("sheet16")
+    rng = np.random.default_rng(11)
+    measured = _line_fold(p, "y = 20", 0.5) + rng.normal(0.0, 0.05, p.n_hinges)
+    w = np.ones(p.n_hinges)
+    trusted = k.loop_hinges[:2]
+    w[trusted] = 1e6
+    out = k.reconstruct(measured, weights=w)
+    plain = k.reconstruct(measured)
+    assert np.abs(out[trusted] - measured[trusted]).max() < np.abs(plain[trusted] - measured[trusted]).max()
+    with pytest.raises(ValueError, match="weights has shape"):
+        k.reconstruct(measured, weights=np.ones(3))
+    with pytest.raises(ValueError, match="weight"):
+        k.reconstruct(measured, weights=-w)
+    with pytest.raises(ValueError, match="measured has shape"):
+        k.reconstruct(np.zeros(3))

@@ -3,7 +3,9 @@
 use std::sync::{Arc, Mutex};
 
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
-use origami_core::kinematics::{Kinematics as CoreKinematics, KinematicsError, Scratch};
+use origami_core::kinematics::{
+    Kinematics as CoreKinematics, KinematicsError, ReconstructOptions, ReconstructReport, Scratch,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -331,6 +333,128 @@ impl Kinematics {
             CoreKinematics::closure_residual_into,
             CoreKinematics::closure_residual_batch,
         )
+    }
+
+    /// The consistent fold angles nearest the measured ones: a weighted least-squares projection onto the
+    /// loop-closure constraints (Gauss-Newton on ``closure_residual``), which uses the sensors on the
+    /// hinges outside the tree instead of ignoring them.
+    ///
+    /// Parameters
+    /// ----------
+    /// measured : (H,) or (T, H) float64, rad
+    /// weights : (H,) or (T, H) float64, optional
+    ///     Trust in each hinge's reading (inverse variance, any scale); 0 leaves a hinge free. Default 1.
+    /// initial : (H,) float64, rad, optional
+    ///     Warm start for the first frame (default: its measurement). Each later frame of a batch starts
+    ///     from the previous frame's result, so streaming frames converge in a couple of iterations.
+    /// out : (H,) or (T, H) float64 array, optional
+    /// full_output : bool, default False
+    ///     Also return a dict with ``residual_before`` and ``residual_after`` (closure residual norms:
+    ///     rad, displacements divided by the sheet's size) and ``iterations``, each a float/int or (T,).
+    ///
+    /// Returns
+    /// -------
+    /// (H,) or (T, H) float64, rad; or ``(angles, info)`` with ``full_output``.
+    #[pyo3(signature = (measured, *, weights=None, initial=None, out=None, full_output=false))]
+    fn reconstruct<'py>(
+        &self,
+        py: Python<'py>,
+        measured: &Bound<'py, PyAny>,
+        weights: Option<&Bound<'py, PyAny>>,
+        initial: Option<&Bound<'py, PyAny>>,
+        out: Option<&Bound<'py, PyAny>>,
+        full_output: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let h = self.inner.n_hinges();
+        let m = f64_array(measured, "measured")?;
+        let shape = m.shape().to_vec();
+        let frames = match shape.as_slice() {
+            [n] if *n == h => None,
+            [t, n] if *n == h => Some(*t),
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "measured has shape {shape:?}; expected ({h},) or (T, {h})"
+                )))
+            }
+        };
+        let w = weights.map(|w| f64_array(w, "weights")).transpose()?;
+        if let Some(w) = &w {
+            if w.shape() != [h] && w.shape() != shape.as_slice() {
+                return Err(PyValueError::new_err(format!(
+                    "weights has shape {:?}; expected ({h},) or the shape of measured {shape:?}",
+                    w.shape()
+                )));
+            }
+        }
+        let init = initial.map(|x| f64_array(x, "initial")).transpose()?;
+        if let Some(x) = &init {
+            if x.shape() != [h] {
+                return Err(PyValueError::new_err(format!(
+                    "initial has shape {:?}; expected ({h},)",
+                    x.shape()
+                )));
+            }
+        }
+        let result = match out {
+            Some(o) => check_out(o, &shape)?,
+            None => PyArrayDyn::<f64>::zeros(py, shape.clone(), false),
+        };
+        let reports = {
+            let src = m.as_slice()?;
+            let w_all = w.as_ref().map(|w| w.as_slice()).transpose()?;
+            let init = init.as_ref().map(|x| x.as_slice()).transpose()?;
+            let mut rw = result.try_readwrite().map_err(|e| {
+                PyValueError::new_err(format!("out cannot be written (is it an input?): {e}"))
+            })?;
+            let dst = rw.as_slice_mut()?;
+            let kin = &*self.inner;
+            let per_frame_weights = w_all.is_some_and(|w| w.len() != h);
+            without_gil(py, false, move || {
+                let options = ReconstructOptions::default();
+                let mut scratch = kin.scratch();
+                let mut reports = Vec::new();
+                for t in 0..frames.unwrap_or(1) {
+                    let (done, rest) = dst.split_at_mut(t * h);
+                    let start = if t == 0 { init } else { Some(&done[(t - 1) * h..]) };
+                    let weights = w_all.map(|w| {
+                        if per_frame_weights {
+                            &w[t * h..(t + 1) * h]
+                        } else {
+                            w
+                        }
+                    });
+                    let report = kin.reconstruct_into(
+                        &src[t * h..(t + 1) * h],
+                        weights,
+                        start,
+                        &mut rest[..h],
+                        &options,
+                        &mut scratch,
+                    )?;
+                    reports.push(report);
+                }
+                Ok::<_, KinematicsError>(reports)
+            })
+            .map_err(ToPyErr::to_py)?
+        };
+        if !full_output {
+            return Ok(result.into_any());
+        }
+        let info = pyo3::types::PyDict::new(py);
+        let column = |f: fn(&ReconstructReport) -> f64| reports.iter().map(f).collect::<Vec<f64>>();
+        let before = column(|r| r.residual_before);
+        let after = column(|r| r.residual_after);
+        let iters: Vec<i64> = reports.iter().map(|r| r.iterations as i64).collect();
+        if frames.is_some() {
+            info.set_item("residual_before", PyArray1::from_vec(py, before))?;
+            info.set_item("residual_after", PyArray1::from_vec(py, after))?;
+            info.set_item("iterations", PyArray1::from_vec(py, iters))?;
+        } else {
+            info.set_item("residual_before", before[0])?;
+            info.set_item("residual_after", after[0])?;
+            info.set_item("iterations", iters[0])?;
+        }
+        Ok((result, info).into_pyobject(py)?.into_any())
     }
 
     fn __repr__(&self) -> String {

@@ -141,7 +141,7 @@ impl Kinematics {
         })
     }
 
-    fn residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {
+    pub(super) fn residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {
         self.compose(angles, scratch, None);
         for (l, o) in out.chunks_exact_mut(6).enumerate() {
             let [a, b] = self.loop_tiles[l];

@@ -225,3 +225,97 @@ fn every_component_gets_its_lowest_tile_as_root() {
         }
     }
 }
+
+mod reconstruct {
+    use super::*;
+    use crate::kinematics::ReconstructOptions;
+
+    /// sheet16 hinges on the straight line through the centre with direction `dir`.
+    fn line_hinges(pat: &Pattern, dir: Vec3) -> Vec<usize> {
+        let c = Vec3::new(0.02, 0.02, 0.0);
+        pat.hinges()
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| {
+                h.axis_vertices
+                    .iter()
+                    .all(|&v| (pat.vertices()[v] - c).cross(&dir).norm() < 1e-12)
+            })
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    #[test]
+    fn consistent_states_are_kept_and_noisy_ones_closed_closer_to_truth() {
+        let pat = bundled("sheet16");
+        let kin = Kinematics::new(&pat, 0).expect("flat");
+        let dirs = [
+            Vec3::x(),
+            Vec3::y(),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+        ];
+        let mut scratch = kin.scratch();
+        let opts = ReconstructOptions::default();
+        let (mut tree_err, mut rec_err, mut tree_ang, mut rec_ang) = (0.0, 0.0, 0.0, 0.0);
+        let mut seed = 12345u64;
+        let mut noise = || {
+            // Box-Muller on a small LCG: deterministic and dependency-free.
+            let mut u = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            (-2.0 * u().ln()).sqrt() * (2.0 * PI * u()).cos()
+        };
+        for trial in 0..200 {
+            let mut truth = vec![0.0; kin.n_hinges()];
+            let on = line_hinges(&pat, dirs[trial % 4]);
+            assert!(on.len() >= 2);
+            let angle = (trial as f64 * 0.37).sin() * 2.5;
+            for &k in &on {
+                truth[k] = angle;
+            }
+            let mut out = vec![0.0; kin.n_hinges()];
+            let report = kin
+                .reconstruct_into(&truth, None, None, &mut out, &opts, &mut scratch)
+                .expect("ok");
+            assert!(report.residual_before < 1e-12 && report.residual_after < 1e-12);
+            assert!(out.iter().zip(&truth).all(|(a, b)| (a - b).abs() < 1e-9));
+
+            let sigma = 2.0f64.to_radians();
+            let measured: Vec<f64> = truth.iter().map(|t| t + sigma * noise()).collect();
+            let report = kin
+                .reconstruct_into(&measured, None, None, &mut out, &opts, &mut scratch)
+                .expect("ok");
+            assert!(report.residual_before > 1e-4, "noise breaks closure");
+            assert!(report.residual_after < 1e-6, "trial {trial}: {report:?}");
+            let truth_xyz = kin.fold(&truth).expect("ok");
+            let vertex_rms = |a: &[f64]| {
+                let xyz = kin.fold(a).expect("ok");
+                (xyz.iter()
+                    .zip(&truth_xyz)
+                    .map(|(p, q)| (p - q).norm_squared())
+                    .sum::<f64>()
+                    / xyz.len() as f64)
+                    .sqrt()
+            };
+            let angle_rms = |a: &[f64]| {
+                (a.iter().zip(&truth).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+            };
+            tree_err += vertex_rms(&measured);
+            rec_err += vertex_rms(&out);
+            tree_ang += angle_rms(&measured);
+            rec_ang += angle_rms(&out);
+        }
+        eprintln!(
+            "vertex RMS tree {:.3} mm, consistent {:.3} mm; angle RMS tree {:.3} deg, consistent {:.3} deg",
+            tree_err / 200.0 * 1e3,
+            rec_err / 200.0 * 1e3,
+            (tree_ang / 200.0).to_degrees(),
+            (rec_ang / 200.0).to_degrees()
+        );
+        assert!(rec_err < tree_err && rec_ang < tree_ang);
+    }
+}

@@ -15,7 +15,7 @@ pub(crate) const IDENTITY: Pose = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Joint {
     /// Unit axis, signed for the direction the hinge is crossed.
-    pub(crate) a: [f64; 3],
+    a: [f64; 3],
     /// `a a^T`: xx, xy, xz, yy, yz, zz.
     aa: [f64; 6],
     /// `a x p`.

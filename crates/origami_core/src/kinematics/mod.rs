@@ -94,13 +94,8 @@ pub struct Kinematics {
     tile_order: Vec<usize>,
     tile_parent: Vec<Option<usize>>,
     tile_hinge: Vec<Option<usize>>,
-    /// Each tile's depth in its component's tree (roots 0).
-    tile_depth: Vec<usize>,
-    /// A point on each tree step's hinge line, and on each loop hinge's, in the flat frame.
-    step_points: Vec<Vec3>,
-    loop_points: Vec<Vec3>,
-    /// A length that makes the residual's displacement rows comparable with its rotation rows (m).
-    length_scale_m: f64,
+    /// The loops of tiles around the interior vertices, for reconstruction.
+    vertex_loops: Vec<reconstruct::VertexLoop>,
     loop_hinges: Vec<usize>,
     loop_joints: Vec<Joint>,
     loop_tiles: Vec<[usize; 2]>,
@@ -185,19 +180,8 @@ impl Kinematics {
             .map(|s| Joint::new(pattern, s.hinge, hinges[s.hinge].tiles[0] == s.parent))
             .collect();
         let loop_hinges: Vec<usize> = (0..hinges.len()).filter(|&k| !in_tree[k]).collect();
-        let hinge_point = |k: usize| pattern.vertices()[hinges[k].axis_vertices[0]];
-        let step_points = steps.iter().map(|s| hinge_point(s.hinge)).collect();
-        let loop_points = loop_hinges.iter().map(|&k| hinge_point(k)).collect();
-        let mut tile_depth = vec![0; n_tiles];
-        for s in &steps {
-            tile_depth[s.child] = tile_depth[s.parent] + 1;
-        }
-        let (mut lo, mut hi) = (pattern.vertices()[0], pattern.vertices()[0]);
-        for v in pattern.vertices() {
-            lo = lo.inf(v);
-            hi = hi.sup(v);
-        }
-        let length_scale_m = (hi - lo).norm().max(f64::MIN_POSITIVE);
+        let normal = pattern.flat_normal().unwrap_or_else(Vec3::z);
+        let vertex_loops = reconstruct::vertex_loops(pattern, &normal);
         let loop_joints = loop_hinges
             .iter()
             .map(|&k| Joint::new(pattern, k, true))
@@ -260,10 +244,7 @@ impl Kinematics {
             tile_order,
             tile_parent,
             tile_hinge,
-            tile_depth,
-            step_points,
-            loop_points,
-            length_scale_m,
+            vertex_loops,
             loop_hinges,
             loop_joints,
             loop_tiles,

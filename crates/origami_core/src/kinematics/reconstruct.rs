@@ -2,29 +2,37 @@
 //!
 //! The paper places every tile along one BFS route and ignores the sensors on hinges outside the tree,
 //! whose readings contradict the tree wherever there are interior vertices. Here all readings count: the
-//! angles nearest the measurements (weighted least squares) that close every loop, found by Gauss-Newton
-//! on [`Kinematics::closure_residual_into`]. Each iteration linearises the residual with its exact
-//! Jacobian at closure (hinge twists in the world frame, common ancestors cancelling) and solves the
-//! minimum-norm correction by conjugate gradients on `(A A^T + mu I) y = b`, so the cost grows with the
-//! number of loop entries, not with a dense matrix. Warm-starting from the previous frame keeps it to a
-//! couple of iterations per frame.
+//! angles nearest the measurements (weighted least squares) that close the loop of tiles around every
+//! interior vertex. That is the rigid-origami vertex condition: the rotations about the hinges around a
+//! vertex compose to the identity. Every hinge axis passes through the vertex, so the condition is three
+//! rows per vertex, touching only that vertex's hinges, and on a sheet without holes it is equivalent to
+//! [`Kinematics::closure_residual_into`] vanishing.
+//!
+//! Gauss-Newton: each iteration linearises the vertex residuals with their exact Jacobian and takes the
+//! minimum-norm correction toward the measurement, solved by conjugate gradients on
+//! `(A A^T + mu I) y = b`, so the cost grows with the number of hinges, not with a dense matrix. A step
+//! that would raise the residual is halved. Warm-starting from the previous frame keeps streaming frames
+//! to a few iterations.
 
 use super::forward::Scratch;
-use super::kernel::{place, to_rigid};
 use super::{Kinematics, KinematicsError};
-use crate::math::{rotation_vector, skew, Rigid, Vec3};
+use crate::math::{rotation_about, rotation_vector, skew, Mat3, Vec3};
+use crate::pattern::Pattern;
 
 /// A warm start further than this from the measurement on any hinge is ignored.
 pub const WARM_START_RANGE_RAD: f64 = 0.2;
+
+/// Steps that leave the vertex residuals below this are always accepted (rad).
+const ACCEPT_RESIDUAL_RAD: f64 = 1e-2;
 
 /// Settings of [`Kinematics::reconstruct_into`].
 #[derive(Debug, Clone, Copy)]
 pub struct ReconstructOptions {
     /// Gauss-Newton iterations at most.
     pub max_iterations: usize,
-    /// Stop when the closure residual's norm (rad, displacements divided by the sheet's size) is below.
+    /// Stop when the vertex residuals' norm (rad) is below this ...
     pub tolerance: f64,
-    /// ... and the last step moved no hinge by more than this in total (rad, 2-norm). The constrained
+    /// ... and the last step moved the hinges by less than this (rad, 2-norm). The constrained
     /// Gauss-Newton step converges linearly along the constraints, so this is what ends most solves.
     pub step_tolerance: f64,
     /// Conjugate-gradient iterations at most per Gauss-Newton step.
@@ -35,9 +43,9 @@ impl Default for ReconstructOptions {
     fn default() -> Self {
         Self {
             max_iterations: 30,
-            tolerance: 1e-8,
+            tolerance: 1e-7,
             step_tolerance: 1e-6,
-            max_cg_iterations: 500,
+            max_cg_iterations: 300,
         }
     }
 }
@@ -45,17 +53,85 @@ impl Default for ReconstructOptions {
 /// What one reconstruction did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReconstructReport {
-    /// Closure residual norm of the measured angles (rad; displacements divided by the sheet's size).
+    /// Norm of the vertex closure residuals of the measured angles (rad).
     pub residual_before: f64,
-    /// Closure residual norm of the result, same units.
+    /// Norm of the vertex closure residuals of the result (rad).
     pub residual_after: f64,
     /// Gauss-Newton iterations taken.
     pub iterations: usize,
 }
 
-/// One loop's Jacobian: its 6 rows (rotation, scaled displacement) against the hinges it involves.
+/// The loop of tiles around one interior vertex, counter-clockwise: crossing hinge `hinges[i]` turns
+/// the next tile relative to the previous one by its angle about the unit `axes[i]`.
+#[derive(Debug, Clone)]
+pub(crate) struct VertexLoop {
+    hinges: Vec<usize>,
+    axes: Vec<Vec3>,
+}
+
+/// The loops around the interior vertices of a flat pattern: vertices all of whose edges border two
+/// faces and are hinges or joins (a cut or boundary edge opens the loop).
+pub(crate) fn vertex_loops(pattern: &Pattern, normal: &Vec3) -> Vec<VertexLoop> {
+    let vs = pattern.vertices();
+    let helper = if normal.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let u = normal.cross(&helper).normalize();
+    let w = normal.cross(&u);
+    let mut incident: Vec<Vec<usize>> = vec![Vec::new(); pattern.n_vertices()];
+    for (e, &[a, b]) in pattern.edges().iter().enumerate() {
+        incident[a].push(e);
+        incident[b].push(e);
+    }
+    let mut loops = Vec::new();
+    for (v, edges) in incident.iter().enumerate() {
+        let closed = edges.len() >= 3
+            && edges.iter().all(|&e| {
+                pattern.edge_faces()[e].len() == 2
+                    && (pattern.edge_hinges()[e].is_some()
+                        || pattern.assignments()[e] == crate::pattern::Assignment::Join)
+            });
+        if !closed {
+            continue;
+        }
+        let other = |e: usize| {
+            let [a, b] = pattern.edges()[e];
+            if a == v {
+                b
+            } else {
+                a
+            }
+        };
+        let mut around: Vec<(f64, usize)> = edges
+            .iter()
+            .map(|&e| {
+                let d = vs[other(e)] - vs[v];
+                (d.dot(&w).atan2(d.dot(&u)), e)
+            })
+            .collect();
+        around.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut hinges = Vec::new();
+        let mut axes = Vec::new();
+        for &(_, e) in &around {
+            let Some(k) = pattern.edge_hinges()[e] else {
+                continue;
+            };
+            // Counter-clockwise about the normal, the tile after the edge turns relative to the tile
+            // before it by +angle about the outward direction v -> w, whichever face the hinge lists
+            // first (a valley lifts the next tile toward +normal).
+            axes.push((vs[other(e)] - vs[v]).normalize());
+            hinges.push(k);
+        }
+        loops.push(VertexLoop { hinges, axes });
+    }
+    loops
+}
+
+/// One vertex loop's Jacobian: its 3 rows against its hinges.
 struct LoopRows {
-    entries: Vec<(usize, [f64; 6])>,
+    entries: Vec<(usize, [f64; 3])>,
 }
 
 impl Kinematics {
@@ -63,7 +139,8 @@ impl Kinematics {
     ///
     /// `measured`: (H,) rad. `weights`: (H,) >= 0, one per hinge (None: all 1); a larger weight trusts
     /// that sensor more, 0 leaves a hinge free. `initial`: (H,) starting point (None: the measurement),
-    /// for warm starts, used only within [`WARM_START_RANGE_RAD`] of the measurement. `out`: (H,) rad. Hinges in no loop come out equal to their measurement.
+    /// for warm starts, used only within [`WARM_START_RANGE_RAD`] of the measurement. `out`: (H,) rad.
+    /// Hinges around no interior vertex come out equal to their measurement.
     pub fn reconstruct_into(
         &self,
         measured: &[f64],
@@ -73,6 +150,7 @@ impl Kinematics {
         options: &ReconstructOptions,
         scratch: &mut Scratch,
     ) -> Result<ReconstructReport, KinematicsError> {
+        let _ = scratch;
         self.check_angles(measured, None)?;
         super::forward::check_len("out (one per hinge)", self.n_hinges, out.len())?;
         let h = self.n_hinges;
@@ -98,20 +176,16 @@ impl Kinematics {
         if let Some(x) = initial {
             self.check_angles(x, None)?;
             // A warm start only helps from nearby; after a jump the measurement is the better start.
-            let near = x
-                .iter()
+            if x.iter()
                 .zip(measured)
-                .all(|(a, b)| (a - b).abs() < WARM_START_RANGE_RAD);
-            if near {
+                .all(|(a, b)| (a - b).abs() < WARM_START_RANGE_RAD)
+            {
                 out.copy_from_slice(x);
             }
         }
-        let mut residual = vec![0.0; 6 * self.loop_hinges.len()];
-        let residual_before = {
-            self.scaled_residual(measured, &mut residual, scratch);
-            norm(&residual)
-        };
-        if self.loop_hinges.is_empty() {
+        let mut residual = vec![0.0; 3 * self.vertex_loops.len()];
+        let residual_before = norm(self.vertex_residual(measured, &mut residual));
+        if self.vertex_loops.is_empty() {
             out.copy_from_slice(measured);
             return Ok(ReconstructReport {
                 residual_before,
@@ -120,22 +194,40 @@ impl Kinematics {
             });
         }
         let mut iterations = 0;
+        let mut trial = vec![0.0; h];
+        let mut trial_residual = residual.clone();
         for _ in 0..options.max_iterations {
-            let rows = self.linearise(out, &mut residual, scratch);
+            let rows = self.linearise(out, &mut residual);
             let residual_now = norm(&residual);
             let d: Vec<f64> = (0..h).map(|k| sqrt_w[k] * (measured[k] - out[k])).collect();
             let step = solve_step(&rows, &sqrt_w, &d, &residual, h, options.max_cg_iterations);
-            let step_norm = norm(&step);
-            for (x, s) in out.iter_mut().zip(&step) {
-                *x += s;
+            // Halve a step that would make loops that are already open open further (far from closure
+            // the linear model lies); near closure a step may open them slightly while it moves toward
+            // the measurement, and the next iteration closes them again. If even a small step does not
+            // help, stop where we are.
+            let mut scale = 1.0;
+            let mut accepted = false;
+            for _ in 0..8 {
+                for k in 0..h {
+                    trial[k] = out[k] + scale * step[k];
+                }
+                let r = norm(self.vertex_residual(&trial, &mut trial_residual));
+                if r <= residual_now.max(ACCEPT_RESIDUAL_RAD) * (1.0 + 1e-9) {
+                    accepted = true;
+                    break;
+                }
+                scale *= 0.5;
             }
+            if !accepted {
+                break;
+            }
+            out.copy_from_slice(&trial);
             iterations += 1;
-            if residual_now < options.tolerance && step_norm < options.step_tolerance {
+            if residual_now < options.tolerance && scale * norm(&step) < options.step_tolerance {
                 break;
             }
         }
-        self.scaled_residual(out, &mut residual, scratch);
-        let residual_after = norm(&residual);
+        let residual_after = norm(self.vertex_residual(out, &mut residual));
         Ok(ReconstructReport {
             residual_before,
             residual_after,
@@ -143,86 +235,39 @@ impl Kinematics {
         })
     }
 
-    /// The closure mismatch of every loop in the frame of its far tile, with displacements divided by the
-    /// sheet's size so all rows are radians: for loop hinge h from tile a to tile b, `M = (pose_a L_h)^-1
-    /// pose_b`, and the rows are `log(R_M)` and `M(m) - m` at the hinge's midpoint m. Zero exactly when
-    /// [`Kinematics::closure_residual_into`] is; unlike the world-frame residual it does not depend on the
-    /// tiles above the loop, which makes its Jacobian exact and sparse.
-    fn scaled_residual(&self, angles: &[f64], out: &mut [f64], scratch: &mut Scratch) {
-        self.compose(angles, scratch, None);
-        for (l, row) in out.chunks_exact_mut(6).enumerate() {
-            let (m, _, _) = self.loop_mismatch(angles, l, scratch);
-            row.copy_from_slice(&m);
-        }
-    }
-
-    /// Loop `l`'s scaled residual rows, its `M`, and `(pose_a L_h)^-1` (poses must be composed).
-    fn loop_mismatch(&self, angles: &[f64], l: usize, scratch: &Scratch) -> ([f64; 6], Rigid, Rigid) {
-        let [a, b] = self.loop_tiles[l];
-        let (s, c) = angles[self.loop_hinges[l]].sin_cos();
-        let by_hinge = to_rigid(&place::<false>(
-            &self.loop_joints[l],
-            &self.pose_of(scratch, a),
-            s,
-            c,
-        ));
-        let from_world = by_hinge.inverse();
-        let mismatch = from_world.compose(&to_rigid(&self.pose_of(scratch, b)));
-        let w = rotation_vector(&mismatch.rotation);
-        let m = &self.loop_midpoints[l];
-        let d = (mismatch.apply(m) - m) / self.length_scale_m;
-        ([w.x, w.y, w.z, d.x, d.y, d.z], mismatch, from_world)
-    }
-
-    /// The scaled residual at `angles` (into `residual`) and its exact Jacobian, one block per loop.
-    fn linearise(&self, angles: &[f64], residual: &mut [f64], scratch: &mut Scratch) -> Vec<LoopRows> {
-        self.compose(angles, scratch, None);
-        let inv_len = 1.0 / self.length_scale_m;
-        let mut rows = Vec::with_capacity(self.loop_hinges.len());
-        for (l, &loop_hinge) in self.loop_hinges.iter().enumerate() {
-            let (r, mismatch, from_world) = self.loop_mismatch(angles, l, scratch);
-            residual[6 * l..6 * l + 6].copy_from_slice(&r);
-            let w = Vec3::new(r[0], r[1], r[2]);
-            let log_jacobian = left_jacobian_inverse(&w);
-            let x = mismatch.apply(&self.loop_midpoints[l]);
-            let mut entries = Vec::new();
-            // A hinge turning by d(theta) about a line (axis, point) given in M's frame changes M by that
-            // twist on the left.
-            let mut push = |hinge: usize, near: &Rigid, axis_flat: [f64; 3], point_flat: &Vec3, sign: f64| {
-                let to_m = from_world.compose(near);
-                let axis = to_m.rotation * Vec3::new(axis_flat[0], axis_flat[1], axis_flat[2]);
-                let point = to_m.apply(point_flat);
-                let rot = log_jacobian * axis * sign;
-                let t = axis.cross(&(x - point)) * (sign * inv_len);
-                entries.push((hinge, [rot.x, rot.y, rot.z, t.x, t.y, t.z]));
-            };
-            // Climb from both ends to their lowest common ancestor: the hinges above it cancel in M.
-            let [a, b] = self.loop_tiles[l];
-            let (mut ta, mut tb) = (a, b);
-            while ta != tb {
-                let climb_b = self.tile_depth[tb] >= self.tile_depth[ta];
-                let tile = if climb_b { tb } else { ta };
-                let (Some(parent), Some(hinge)) = (self.tile_parent[tile], self.tile_hinge[tile]) else {
-                    break;
-                };
-                let step = self.hinge_step[hinge];
-                let near = to_rigid(&self.pose_of(scratch, parent));
-                let sign = if climb_b { 1.0 } else { -1.0 };
-                push(hinge, &near, self.joints[step].a, &self.step_points[step], sign);
-                if climb_b {
-                    tb = parent;
-                } else {
-                    ta = parent;
-                }
+    /// The rotation vector of the composed rotations around every interior vertex, (3 * loops,) rad.
+    fn vertex_residual<'a>(&self, angles: &[f64], out: &'a mut [f64]) -> &'a [f64] {
+        for (lp, o) in self.vertex_loops.iter().zip(out.chunks_exact_mut(3)) {
+            let mut r = Mat3::identity();
+            for (&k, a) in lp.hinges.iter().zip(&lp.axes) {
+                r *= rotation_about(a, angles[k]);
             }
-            let near = to_rigid(&self.pose_of(scratch, a));
-            push(
-                loop_hinge,
-                &near,
-                self.loop_joints[l].a,
-                &self.loop_points[l],
-                -1.0,
-            );
+            o.copy_from_slice(rotation_vector(&r).as_slice());
+        }
+        out
+    }
+
+    /// The vertex residuals at `angles` (into `residual`) and their exact Jacobian.
+    fn linearise(&self, angles: &[f64], residual: &mut [f64]) -> Vec<LoopRows> {
+        let mut rows = Vec::with_capacity(self.vertex_loops.len());
+        for (lp, o) in self.vertex_loops.iter().zip(residual.chunks_exact_mut(3)) {
+            // d(R_1 .. R_n)/d(theta_i) = [P_(i-1) a_i]x (R_1 .. R_n), with P_(i-1) = R_1 .. R_(i-1).
+            let mut prefix = Mat3::identity();
+            let mut columns = Vec::with_capacity(lp.hinges.len());
+            for (&k, a) in lp.hinges.iter().zip(&lp.axes) {
+                columns.push((k, prefix * a));
+                prefix *= rotation_about(a, angles[k]);
+            }
+            let w = rotation_vector(&prefix);
+            o.copy_from_slice(w.as_slice());
+            let log_jacobian = left_jacobian_inverse(&w);
+            let entries = columns
+                .into_iter()
+                .map(|(k, c)| {
+                    let j = log_jacobian * c;
+                    (k, [j.x, j.y, j.z])
+                })
+                .collect();
             rows.push(LoopRows { entries });
         }
         rows
@@ -231,7 +276,7 @@ impl Kinematics {
 
 /// The inverse of SO(3)'s left Jacobian at rotation vector `w`: how `log` responds to a rotation applied
 /// on the left.
-fn left_jacobian_inverse(w: &Vec3) -> crate::math::Mat3 {
+fn left_jacobian_inverse(w: &Vec3) -> Mat3 {
     let theta = w.norm();
     let k = skew(w);
     let coef = if theta < 1e-6 {
@@ -239,15 +284,13 @@ fn left_jacobian_inverse(w: &Vec3) -> crate::math::Mat3 {
     } else {
         1.0 / (theta * theta) - (1.0 + theta.cos()) / (2.0 * theta * theta.sin())
     };
-    crate::math::Mat3::identity() - k * 0.5 + k * k * coef
+    Mat3::identity() - k * 0.5 + k * k * coef
 }
 
 fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-/// The Gauss-Newton step: with `A = J W^-1/2` and `d = W^1/2 (m - x)`, the smallest change of the scaled
-/// angles toward `d` that zeroes the linearised residual is `d - A^T y`, `(A A^T + mu I) y = A d + r`.
 fn solve_step(
     rows: &[LoopRows],
     sqrt_w: &[f64],
@@ -256,13 +299,13 @@ fn solve_step(
     h: usize,
     max_cg: usize,
 ) -> Vec<f64> {
-    let n = 6 * rows.len();
+    let n = 3 * rows.len();
     // y -> A^T y (H)
     let at = |y: &[f64]| {
         let mut z = vec![0.0; h];
         for (l, row) in rows.iter().enumerate() {
             for (k, j) in &row.entries {
-                let s: f64 = (0..6).map(|i| j[i] * y[6 * l + i]).sum();
+                let s: f64 = (0..3).map(|i| j[i] * y[3 * l + i]).sum();
                 z[*k] += s / sqrt_w[*k];
             }
         }
@@ -274,8 +317,8 @@ fn solve_step(
         for (l, row) in rows.iter().enumerate() {
             for (k, j) in &row.entries {
                 let zk = z[*k] / sqrt_w[*k];
-                for i in 0..6 {
-                    y[6 * l + i] += j[i] * zk;
+                for i in 0..3 {
+                    y[3 * l + i] += j[i] * zk;
                 }
             }
         }
@@ -336,4 +379,43 @@ fn conjugate_gradient(op: impl Fn(&[f64]) -> Vec<f64>, b: &[f64], max_iterations
         }
     }
     y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::Kinematics;
+    use crate::pattern::{ParseOptions, Pattern};
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let text = include_str!("../../../../python/origami/patterns/sheet16.fold");
+        let pat = Pattern::from_fold_str(text, &ParseOptions::default()).expect("valid");
+        let kin = Kinematics::new(&pat, 0).expect("flat");
+        let h = kin.n_hinges();
+        let angles: Vec<f64> = (0..h).map(|k| ((k * 37 % 11) as f64 - 5.0) * 0.13).collect();
+        let n = 3 * kin.vertex_loops.len();
+        let mut r0 = vec![0.0; n];
+        let rows = kin.linearise(&angles, &mut r0);
+        let eps = 1e-6;
+        for k in 0..h {
+            let mut plus = angles.clone();
+            plus[k] += eps;
+            let mut minus = angles.clone();
+            minus[k] -= eps;
+            let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+            kin.vertex_residual(&plus, &mut rp);
+            kin.vertex_residual(&minus, &mut rm);
+            for (l, row) in rows.iter().enumerate() {
+                let analytic = row.entries.iter().find(|e| e.0 == k).map_or([0.0; 3], |e| e.1);
+                for i in 0..3 {
+                    let numeric = (rp[3 * l + i] - rm[3 * l + i]) / (2.0 * eps);
+                    assert!(
+                        (numeric - analytic[i]).abs() < 1e-6,
+                        "loop {l} hinge {k} row {i}: numeric {numeric} analytic {}",
+                        analytic[i]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -11,8 +11,12 @@ Units are SI and angles radians. A fold angle is 0 when flat, positive for a val
 """
 
 from origami._core import (
+    FilterError,
     Kinematics,
     KinematicsError,
+    Median,
+    MovingAverage,
+    OnePole,
     OrigamiError,
     OrigamiWarning,
     Pattern,
@@ -25,8 +29,12 @@ from origami._core import (
 from origami.io import bundled_patterns, load_pattern, pattern_path, save_fold, write_obj
 
 __all__ = [
+    "FilterError",
     "Kinematics",
     "KinematicsError",
+    "Median",
+    "MovingAverage",
+    "OnePole",
     "OrigamiError",
     "OrigamiWarning",
     "Pattern",

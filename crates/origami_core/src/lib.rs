@@ -5,6 +5,8 @@
 //! - [`pattern`]: [`pattern::Pattern`], the FOLD pattern model (tiles, hinges, `origami:` hardware fields).
 //! - [`kinematics`]: [`kinematics::Kinematics`], the BFS spanning tree of the tile graph, forward kinematics
 //!   (`fold`, `tile_poses`), the inverse (`fold_angles`) and the loop-closure residual.
+//! - [`filter`]: streaming per-channel filters of sensor frames ([`filter::MovingAverage`],
+//!   [`filter::OnePole`], [`filter::Median`]).
 //! - [`math`]: the small geometry vocabulary both share.
 //!
 //! Units are SI (metres, radians). A fold angle is 0 when flat, positive for a valley, negative for a
@@ -26,6 +28,7 @@
 
 #![warn(missing_docs)]
 
+pub mod filter;
 pub mod kinematics;
 pub mod math;
 pub mod pattern;

@@ -1,5 +1,6 @@
 //! The exception tree under `OrigamiError`, and the one exhaustive mapping from core errors to it.
 
+use origami_core::filter::FilterError as CoreFilterError;
 use origami_core::kinematics::KinematicsError as CoreKinematicsError;
 use origami_core::pattern::PatternError as CorePatternError;
 use pyo3::create_exception;
@@ -23,6 +24,12 @@ create_exception!(
     KinematicsError,
     OrigamiError,
     "A pattern cannot be used for kinematics (for example, it is not flat)."
+);
+create_exception!(
+    origami,
+    FilterError,
+    OrigamiError,
+    "A filter cannot be built with these parameters, or was given a NaN or infinite sample. `parameter` names the bad constructor argument; `channel` and `frame` the bad sample (each None when it does not apply)."
 );
 create_exception!(
     origami,
@@ -68,11 +75,31 @@ impl ToPyErr for CoreKinematicsError {
     }
 }
 
+impl ToPyErr for CoreFilterError {
+    fn to_py(self) -> PyErr {
+        let (parameter, channel, frame) = match &self {
+            CoreFilterError::InvalidParameter { parameter, .. } => (Some(*parameter), None, None),
+            CoreFilterError::NonFinite { channel, frame, .. } => (None, Some(*channel), *frame),
+            CoreFilterError::Length { .. } => return PyValueError::new_err(self.to_string()),
+        };
+        let err = FilterError::new_err(self.to_string());
+        Python::attach(|py| {
+            let value = err.value(py);
+            // Attributes are a convenience: failing to set them must not hide the error itself.
+            let _ = value.setattr("parameter", parameter);
+            let _ = value.setattr("channel", channel);
+            let _ = value.setattr("frame", frame);
+        });
+        err
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("OrigamiError", py.get_type::<OrigamiError>())?;
     m.add("PatternError", py.get_type::<PatternError>())?;
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
+    m.add("FilterError", py.get_type::<FilterError>())?;
     m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
     m.add("PatternWarning", py.get_type::<PatternWarning>())?;
     Ok(())

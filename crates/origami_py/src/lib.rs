@@ -1,6 +1,7 @@
 //! `origami._core`: the Python bindings of `origami_core`. This file only registers the domains.
 
 mod errors;
+mod filter;
 mod json;
 mod kinematics;
 mod pattern;
@@ -16,5 +17,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     utils::register(m)?;
     pattern::register(m)?;
     kinematics::register(m)?;
+    filter::register(m)?;
     Ok(())
 }

@@ -99,6 +99,27 @@ def _cmd_fold(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from origami.calibration import CalibrationDB, fit_channel, read_sweep_csv
+
+    sweep = read_sweep_csv(args.recording)
+    db = CalibrationDB.load(args.db)
+    print(f"device {args.device}: {len(sweep.resistance_ohm)} channel(s) from {args.recording}")
+    print("channel   R0 (ohm)   sens. (mOhm/deg) [+ / -]   offset (mOhm)   residual (mOhm)   hysteresis")
+    for ch, r in sweep.resistance_ohm.items():
+        cal = fit_channel(sweep.angle_rad, r)
+        db.set(args.device, ch, cal)
+        per_deg = 1e3 * np.pi / 180.0
+        print(
+            f"ch{ch:<7} {cal.r0_ohm:10.4f}   {cal.sensitivity_ohm_per_rad * per_deg:6.3f} "
+            f"[{cal.sensitivity_pos_ohm_per_rad * per_deg:.3f} / "
+            f"{cal.sensitivity_neg_ohm_per_rad * per_deg:.3f}]   {cal.offset_ohm * 1e3:13.2f}   "
+            f"{cal.residual_rms_ohm * 1e3:15.2f}   {cal.hysteresis_pct:8.1f} %"
+        )
+    print(f"wrote     {db.save(args.db)}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="origami", description="Robotic origami toolkit.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -125,6 +146,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     fold.add_argument("-o", "--out", help="output path without suffix (default <pattern>_folded)")
     fold.set_defaults(run=_cmd_fold)
+
+    cal = sub.add_parser("calibrate", help="fit bend-sensor calibrations from a sweep recording")
+    cal.add_argument("recording", help="CSV with t_s, angle_rad (reference encoder) and ch<N> columns (ohm)")
+    cal.add_argument("--device", required=True, help="device name the calibrations are stored under")
+    cal.add_argument("--db", default="calibration.json", help="calibration database (created or updated)")
+    cal.set_defaults(run=_cmd_calibrate)
     return parser
 
 

@@ -28,3 +28,5 @@ bench:
 bench-python:
 	$(PY) -m pip install --quiet '.[bench]'
 	$(PY) benches/bench_kinematics.py
+	$(PY) benches/bench_filter.py
+	$(PY) benches/bench_reconstruct.py

@@ -31,7 +31,7 @@ def sweep(
     # Dwell at flat so R0 has samples: clip the sine's neighbourhood of zero crossings a little.
     angle = np.where(np.abs(angle) < np.radians(1.0), 0.0, angle)
     clean = np.where(angle >= 0, s_pos * angle, s_neg * angle)
-    full_scale = np.ptp(clean)
+    full_scale = np.abs(clean).max()
     direction = np.sign(np.gradient(angle))
     band = 0.5 * hyst_pct / 100.0 * full_scale * -direction
     r = R0 + clean + band + rng.normal(0.0, NOISE, t.shape)
@@ -46,10 +46,10 @@ def test_fit_recovers_the_papers_sensor() -> None:
     assert abs(cal.hysteresis_pct - HYST_PCT) < 2.0
     # One slope suffices when both directions agree.
     assert cal.sensitivity_pos_ohm_per_rad == cal.sensitivity_neg_ohm_per_rad
-    # Inverting the fit recovers the angle to within the hysteresis half-band (4.5 % of the 180 deg span)
-    # and the noise (12 mOhm = 2 deg std), added in quadrature.
+    # Inverting the fit recovers the angle to within the hysteresis half-band (4.5 % of the 90 deg full
+    # scale) and the noise (12 mOhm = 2 deg std), added in quadrature.
     err = np.degrees(cal.angle(r) - angle)
-    half_band_deg = HYST_PCT / 100 * 180 / 2
+    half_band_deg = HYST_PCT / 100 * 90 / 2
     noise_deg = NOISE / S_PER_DEG
     assert np.sqrt(np.mean(err**2)) < 1.1 * math.hypot(half_band_deg, noise_deg)
 

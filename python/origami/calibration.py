@@ -71,7 +71,8 @@ class ChannelCalibration:
         (mountain) angles; equal to the single slope unless they differ by more than 5 %
     offset_ohm : intercept of the fit relative to ``r0_ohm``
     residual_rms_ohm : RMS of the fit's residual
-    hysteresis_pct : largest gap between the up-sweep and down-sweep fits, in % of the full-scale change
+    hysteresis_pct : largest gap between the up-sweep and down-sweep fits, in % of full scale (the largest
+        change from R0 in the sweep)
     angle_range_rad : (min, max) reference angle of the sweep
     samples : number of samples fitted
     """
@@ -195,7 +196,8 @@ def fit_channel(angle_rad: np.ndarray, resistance_ohm: np.ndarray) -> ChannelCal
     moving = np.gradient(angle)
     up, down = moving > 0, moving < 0
     hysteresis = 0.0
-    full_scale = float(np.ptp(model))
+    # Full scale: the largest change from R0 the sweep reaches (the output at its largest fold).
+    full_scale = float(np.abs(model).max())
     if up.sum() >= 3 and down.sum() >= 3 and full_scale > 0:
         su, cu = _line(angle[up], dr[up])
         sd, cd = _line(angle[down], dr[down])

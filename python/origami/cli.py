@@ -120,6 +120,40 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sim_device(args: argparse.Namespace) -> int:
+    import time
+
+    from origami.simdevice import SimulatedSheet
+
+    sim = SimulatedSheet(
+        args.pattern,
+        args.motion,
+        seed=args.seed,
+        link_path=args.link,
+        max_rate_hz=args.max_rate_hz,
+        autostream_hz=args.rate_hz,
+    )
+    try:
+        print(f"port      {sim.port_path}")
+        print(f"link      {sim.link_path}")
+        print(f"motion    {sim.motion.name} ({sim.motion.duration_s:g} s, looping): {sim.motion.description}")
+        rate = f"{sim.rate_hz} Hz from start" if sim.rate_hz else "after a STREAM command"
+        print(f"stream    {rate}; Ctrl-C stops")
+        sys.stdout.flush()
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sim.close()
+        s = sim.stats
+        print(
+            f"stats     {s.frames_sent} frames sent, {s.frames_dropped} dropped, {s.commands} commands OK, "
+            f"{s.errors} ERR, {s.watchdog_trips} watchdog trip(s)"
+        )
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="origami", description="Robotic origami toolkit.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -152,6 +186,20 @@ def _parser() -> argparse.ArgumentParser:
     cal.add_argument("--device", required=True, help="device name the calibrations are stored under")
     cal.add_argument("--db", default="calibration.json", help="calibration database (created or updated)")
     cal.set_defaults(run=_cmd_calibrate)
+
+    sim = sub.add_parser("sim-device", help="serve a simulated board with a sheet on a pseudo-terminal")
+    sim.add_argument("--pattern", default="sheet16", help="pattern of the simulated sheet (default sheet16)")
+    sim.add_argument("--motion", default="corner_fold", help="scripted motion (see origami.motions.MOTIONS)")
+    sim.add_argument(
+        "--rate-hz",
+        type=int,
+        default=30,
+        help="stream at once at this rate, Hz; 0 waits for STREAM (default 30)",
+    )
+    sim.add_argument("--max-rate-hz", type=int, default=46, help="highest STREAM rate accepted (default 46)")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the sensor model (default 0)")
+    sim.add_argument("--link", help="stable symlink to the pty (default: a temporary directory)")
+    sim.set_defaults(run=_cmd_sim_device)
     return parser
 
 

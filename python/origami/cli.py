@@ -133,6 +133,18 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
         max_rate_hz=args.max_rate_hz,
         autostream_hz=args.rate_hz,
     )
+    if args.write_calibration:
+        from origami.calibration import CalibrationDB, ChannelCalibration
+
+        db = CalibrationDB.load(args.write_calibration)
+        for ch in (int(c) for c in sim.pattern.hinge_sensor if c >= 0):
+            s = float(sim.model.sensitivity_ohm_per_rad[ch])
+            db.set(
+                "sim",
+                ch,
+                ChannelCalibration(float(sim.model.r0_ohm[ch]), s, s, s, 0.0, 0.0, 0.0, (-np.pi, np.pi), 0),
+            )
+        print(f"wrote     {db.save(args.write_calibration)} (device 'sim', the sensors' true values)")
     try:
         print(f"port      {sim.port_path}")
         print(f"link      {sim.link_path}")
@@ -151,6 +163,67 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
             f"stats     {s.frames_sent} frames sent, {s.frames_dropped} dropped, {s.commands} commands OK, "
             f"{s.errors} ERR, {s.watchdog_trips} watchdog trip(s)"
         )
+    return 0
+
+
+def _cmd_reconstruct(args: argparse.Namespace) -> int:
+    from origami.calibration import CalibrationDB
+    from origami.live import SensorPipeline, run_live
+    from origami.reader import SerialReader
+    from origami.recording import Recorder
+    from origami.viewer import SheetViewer
+
+    pat = load_pattern(args.pattern)
+    pipeline = SensorPipeline(
+        pat, CalibrationDB.load(args.calibration), args.device, window=args.window, consistent=not args.tree
+    )
+    recorder = (
+        Recorder.for_pattern(
+            args.record, pat, str(args.pattern), channels=[int(c) for c in pipeline.channels]
+        )
+        if args.record
+        else None
+    )
+    reader = SerialReader(args.port)
+    viewer = None
+    try:
+        if not reader.wait_connected(5.0):
+            raise OrigamiError(f"cannot open {args.port}")
+        info = reader.info()
+        reader.stream(30)
+        viewer = SheetViewer(pat, zmq_url=args.zmq_url, open_browser=args.open)
+        print(f"board     {info}")
+        print(f"view      {viewer.web_url}")
+        sys.stdout.flush()
+        try:
+            done = run_live(reader, pipeline, viewer=viewer, recorder=recorder, frames=args.frames)
+        except KeyboardInterrupt:
+            done = None
+    finally:
+        if recorder is not None:
+            recorder.close()
+        reader.close()
+    if viewer is not None:
+        print(f"view      {viewer.format_stats()}")
+        viewer.close()
+    if done is not None:
+        print(
+            f"frames    {done['frames']} at {done['fps']:.1f} fps; arrival to view "
+            f"{done['latency_mean_s'] * 1e3:.1f} ms mean, {done['latency_max_s'] * 1e3:.1f} ms max"
+        )
+    print(f"reader    {reader.stats.as_dict()}")
+    return 0
+
+
+def _cmd_export_recording(args: argparse.Namespace) -> int:
+    from origami.recording import read_recording, to_fold_animation
+
+    pat = load_pattern(args.pattern)
+    rec = read_recording(args.recording)
+    if rec.truncated:
+        print(f"note      the last line ({rec.truncated_line}) was cut off and is skipped")
+    path = save_fold(args.out, to_fold_animation(rec, pat, Kinematics(pat), nan=args.nan))
+    print(f"wrote     {path}")
     return 0
 
 
@@ -199,7 +272,34 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--max-rate-hz", type=int, default=46, help="highest STREAM rate accepted (default 46)")
     sim.add_argument("--seed", type=int, default=0, help="seed of the sensor model (default 0)")
     sim.add_argument("--link", help="stable symlink to the pty (default: a temporary directory)")
+    sim.add_argument(
+        "--write-calibration",
+        metavar="DB",
+        help="also store the simulated sensors' true calibration in this database (device 'sim')",
+    )
     sim.set_defaults(run=_cmd_sim_device)
+
+    live = sub.add_parser("reconstruct", help="show a sensing sheet's shape live from its board")
+    live.add_argument("--pattern", required=True, help="the sheet's pattern (file or bundled name)")
+    live.add_argument("--port", required=True, help="serial port (path or pyserial URL)")
+    live.add_argument(
+        "--calibration", required=True, metavar="DB", help="calibration database (origami calibrate)"
+    )
+    live.add_argument("--device", default="sim", help="device name in the database (default sim)")
+    live.add_argument("--window", type=int, default=20, help="moving-average window, frames (default 20)")
+    live.add_argument("--tree", action="store_true", help="plain BFS tree, as the paper (no reconciliation)")
+    live.add_argument("--record", metavar="FILE", help="append every frame to this recording as it arrives")
+    live.add_argument("--frames", type=int, help="stop after this many frames (default: until Ctrl-C)")
+    live.add_argument("--zmq-url", help="use a running meshcat server instead of starting one")
+    live.add_argument("--open", action="store_true", help="open the view in a browser")
+    live.set_defaults(run=_cmd_reconstruct)
+
+    export = sub.add_parser("export-recording", help="write a recording as a multi-frame FOLD animation")
+    export.add_argument("recording")
+    export.add_argument("--pattern", required=True)
+    export.add_argument("-o", "--out", required=True, help="output .fold file")
+    export.add_argument("--nan", choices=["error", "previous", "zero"], default="error")
+    export.set_defaults(run=_cmd_export_recording)
     return parser
 
 

@@ -1,0 +1,82 @@
+"""Interaction mode 1 end to end: the simulated board on a real pty, `origami reconstruct` reading it
+through pyserial, a real meshcat server showing it, and the recording it writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import origami
+from origami import cli
+from origami.calibration import CalibrationDB
+from origami.live import FLAG_CLAMPED, SensorPipeline
+from origami.recording import read_recording
+from origami.simdevice import SimulatedSheet
+
+
+def true_calibration(sim: SimulatedSheet, path: Path) -> Path:
+    """The simulated sensors' true calibration, as `origami sim-device --write-calibration` stores it."""
+    from origami.calibration import ChannelCalibration
+
+    db = CalibrationDB()
+    for ch in (int(c) for c in sim.pattern.hinge_sensor if c >= 0):
+        s = float(sim.model.sensitivity_ohm_per_rad[ch])
+        db.set(
+            "sim", ch, ChannelCalibration(float(sim.model.r0_ohm[ch]), s, s, s, 0.0, 0.0, 0.0, (-3.0, 3.0), 0)
+        )
+    return db.save(path)
+
+
+def test_reconstruct_command_over_a_pty(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sim = SimulatedSheet("sheet16", "half_fold", seed=3, autostream_hz=30)
+    try:
+        db = true_calibration(sim, tmp_path / "cal.json")
+        rec = tmp_path / "rec.jsonl"
+        argv = ["reconstruct", "--pattern", "sheet16", "--port", sim.link_path, "--calibration", str(db)]
+        status = cli.main([*argv, "--frames", "150", "--record", str(rec)])
+        out = capsys.readouterr().out
+        assert status == 0, out
+        assert "150 at" in out and "fps" in out and "ms max" in out and "view      http://127.0.0.1" in out
+        truth = dict(sim.true_angles)
+    finally:
+        sim.close()
+    recording = read_recording(rec)
+    assert len(recording.seq) == 150 and not recording.truncated
+    # Where the sheet has held still for longer than the moving average (20 frames), the shape matches
+    # the truth within the sensors' hysteresis half-band (4.5 % of 90 deg) and the filtered noise, and
+    # the error stays within the paper's 5 deg peak to peak. (While moving, the filter's lag dominates.)
+    seqs = [int(s) for s in recording.seq]
+    held = [
+        i
+        for i, s in enumerate(seqs)
+        if all(s - k in truth and np.array_equal(truth[s - k], truth[s]) for k in range(25))
+    ]
+    assert len(held) >= 20
+    errors = np.degrees(np.array([recording.angles_rad[i] - truth[seqs[i]] for i in held]))
+    assert np.abs(errors).max() < 4.5 + 3.0
+    assert np.ptp(errors, axis=0).max() < 5.0
+    # Every recorded frame closes its loops: it was reconstructed consistently.
+    kin = origami.Kinematics(origami.load_pattern("sheet16"))
+    assert np.abs(kin.closure_residual(recording.angles_rad)).max() < 1e-5
+
+    fold_path = tmp_path / "anim.fold"
+    assert cli.main(["export-recording", str(rec), "--pattern", "sheet16", "-o", str(fold_path)]) == 0
+    anim = json.loads(fold_path.read_text())
+    assert len(anim["file_frames"]) == 150
+
+
+def test_pipeline_clamps_and_flags_beyond_limits() -> None:
+    pat = origami.load_pattern("tetra4")  # SMA hinges limited to [0, 180] deg
+    db = CalibrationDB()
+    from origami.calibration import ChannelCalibration
+
+    for ch in range(3):
+        db.set("d", ch, ChannelCalibration(120.0, 0.344, 0.344, 0.344, 0.0, 0.0, 0.0, (0.0, 3.0), 0))
+    pipe = SensorPipeline(pat, db, "d", window=1)
+    result = pipe.process(np.array([120.0 - 0.344 * 0.5, 120.0 + 0.344 * 1.0, np.nan]))
+    assert result.measured_rad[0] == 0.0 and result.flags[0] & FLAG_CLAMPED
+    assert result.measured_rad[1] == pytest.approx(1.0)
+    assert result.flags[2] & 2  # no reading: the last good value (R0, flat) is used

@@ -80,3 +80,13 @@ def test_pipeline_clamps_and_flags_beyond_limits() -> None:
     assert result.measured_rad[0] == 0.0 and result.flags[0] & FLAG_CLAMPED
     assert result.measured_rad[1] == pytest.approx(1.0)
     assert result.flags[2] & 2  # no reading: the last good value (R0, flat) is used
+
+
+def test_reconstruct_without_a_calibration_says_how_to_make_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "none.json"
+    argv = ["reconstruct", "--pattern", "sheet16", "--port", "/dev/null", "--calibration", str(missing)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "no calibration database" in err and "origami calibrate" in err

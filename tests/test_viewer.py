@@ -72,7 +72,7 @@ def test_show_counts_frames_and_batches_each_frame(viewer, sheet16):
         before = len(sent)
         flagged = np.abs(angles[k]) > np.radians(90)
         viewer.show(coords[k], hinge_values=angles[k], flagged=flagged, arrived_s=time.monotonic())
-        assert 1 <= len(sent) - before <= 2
+        assert len(sent) - before == 1  # one batched update per frame, hinge lines included
     assert set(sent) == {"set_object"}
     s = viewer.stats()
     assert s["frames"] == 20 and s["latency_frames"] == 20
@@ -96,7 +96,7 @@ def test_scene_holds_the_sheet(viewer, sheet16):
     _, coords = _frames(pat, kin, 1)
     viewer.show(coords[0], hinge_values=np.zeros(pat.n_hinges))
     html = viewer._vis.static_html()  # the server's scene tree, as drawing commands
-    assert html.count("fetch(") >= 3  # the sheet's transform, its tiles and its hinge lines
+    assert html.count("fetch(") >= 2  # the sheet's transform, and its tiles with their hinge lines
 
 
 def test_connects_to_a_running_server(viewer, sheet16):

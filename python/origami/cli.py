@@ -174,6 +174,12 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
     from origami.viewer import SheetViewer
 
     pat = load_pattern(args.pattern)
+    if not Path(args.calibration).is_file():
+        raise OrigamiError(
+            f"no calibration database {args.calibration}: fit one with 'origami calibrate SWEEP.csv --device "
+            f"{args.device} --db {args.calibration}' (or, for the simulator, 'origami sim-device "
+            f"--write-calibration {args.calibration}')"
+        )
     pipeline = SensorPipeline(
         pat, CalibrationDB.load(args.calibration), args.device, window=args.window, consistent=not args.tree
     )

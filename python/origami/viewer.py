@@ -8,15 +8,16 @@
     print(viewer.format_stats())
     viewer.close()
 
-One frame is at most two meshcat messages (each is a blocking ZMQ round trip of about 0.24 ms):
+One frame is one meshcat message (a blocking ZMQ round trip of about 0.24 ms), a ``set_object`` of
+``origami/tiles`` holding:
 
-1. ``set_object`` of ``origami/tiles``: one triangle mesh holding every tile, with per-vertex colours.
+1. one triangle mesh holding every tile, with per-vertex colours.
    Vertices are duplicated per face corner so each tile carries its own colour, and each face corner carries
    its face's normal (flat shading). A tile's colour is the mean |value| of its hinges (``hinge_values``, rad
    by default) mapped through a perceptual colormap over ``[0, value_range]``; tiles with no finite reading
    are grey.
-2. ``set_object`` of ``origami/hinges``: every hinge axis as one batch of line segments, dark grey, and red
-   for the flagged hinges (for example clamped at a limit). Disable with ``show_hinges=False``.
+2. as the mesh's child, every hinge axis as one batch of line segments, dark grey, and red for the
+   flagged hinges (for example clamped at a limit). Disable with ``show_hinges=False``.
 
 The index arrays (face corners, fan or ear-clipped triangles, tile-hinge incidence) are computed once in
 ``__init__``; :meth:`SheetViewer.show` is vectorised numpy plus the sends.
@@ -197,7 +198,6 @@ class SheetViewer:
         self.zmq_url: str = self._window.zmq_url
         self.web_url: str = self._window.web_url
         self._tiles_path = self._meshcat.path.Path(("meshcat", prefix, "tiles")).lower()
-        self._hinges_path = self._meshcat.path.Path(("meshcat", prefix, "hinges")).lower()
 
         # Once, not per frame: centre the flat sheet on the origin and scale it to about 1 scene unit.
         flat = pattern.vertices
@@ -336,7 +336,7 @@ class SheetViewer:
         flagged: npt.ArrayLike | None = None,
         arrived_s: float | None = None,
     ) -> None:
-        """Shows one frame: at most two meshcat messages (tiles; hinge lines unless ``show_hinges=False``).
+        """Shows one frame in one meshcat message: the tiles' mesh, with the hinge lines as its child.
 
         Parameters
         ----------
@@ -397,7 +397,7 @@ class SheetViewer:
             "opacity": 1.0,
             "vertexColors": 2,
         }
-        self._send("set_object", self._tiles_path, self._object_message("Mesh", geometry, material))
+        message = self._object_message("Mesh", geometry, material)
 
         if self.show_hinges and self._n_hinges:
             seg = x[self._axis].reshape(-1, 3)  # (2H, 3)
@@ -420,9 +420,12 @@ class SheetViewer:
                 "transparent": False,
                 "opacity": 1.0,
             }
-            self._send(
-                "set_object", self._hinges_path, self._object_message("LineSegments", geometry, material)
-            )
+            # The hinge lines ride in the same message, as a child of the tiles' mesh.
+            lines = self._object_message("LineSegments", geometry, material)
+            message["geometries"] += lines["geometries"]
+            message["materials"] += lines["materials"]
+            message["object"]["children"] = [lines["object"]]
+        self._send("set_object", self._tiles_path, message)
 
         t1 = time.monotonic()
         self._record(t0, t1, arrived_s)

@@ -16,7 +16,6 @@ import tempfile
 from pathlib import Path
 
 from origami import cli
-from origami.calibration import CalibrationDB, ChannelCalibration
 from origami.simdevice import SimulatedSheet
 
 
@@ -32,15 +31,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         sim = SimulatedSheet("sheet16", args.motion, seed=1, autostream_hz=30)
         try:
-            db = CalibrationDB()
-            for ch in (int(c) for c in sim.pattern.hinge_sensor if c >= 0):
-                s = float(sim.model.sensitivity_ohm_per_rad[ch])
-                db.set(
-                    "sim",
-                    ch,
-                    ChannelCalibration(float(sim.model.r0_ohm[ch]), s, s, s, 0.0, 0.0, 0.0, (-3.0, 3.0), 0),
-                )
-            cal = db.save(Path(tmp) / "cal.json")
+            cal = sim.true_calibration().save(Path(tmp) / "cal.json")
             cli.main(
                 [
                     "reconstruct",

@@ -11,29 +11,16 @@ import pytest
 
 import origami
 from origami import cli
-from origami.calibration import CalibrationDB
+from origami.calibration import CalibrationDB, ChannelCalibration
 from origami.live import FLAG_CLAMPED, SensorPipeline
 from origami.recording import read_recording
 from origami.simdevice import SimulatedSheet
 
 
-def true_calibration(sim: SimulatedSheet, path: Path) -> Path:
-    """The simulated sensors' true calibration, as `origami sim-device --write-calibration` stores it."""
-    from origami.calibration import ChannelCalibration
-
-    db = CalibrationDB()
-    for ch in (int(c) for c in sim.pattern.hinge_sensor if c >= 0):
-        s = float(sim.model.sensitivity_ohm_per_rad[ch])
-        db.set(
-            "sim", ch, ChannelCalibration(float(sim.model.r0_ohm[ch]), s, s, s, 0.0, 0.0, 0.0, (-3.0, 3.0), 0)
-        )
-    return db.save(path)
-
-
 def test_reconstruct_command_over_a_pty(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sim = SimulatedSheet("sheet16", "half_fold", seed=3, autostream_hz=30)
     try:
-        db = true_calibration(sim, tmp_path / "cal.json")
+        db = sim.true_calibration().save(tmp_path / "cal.json")
         rec = tmp_path / "rec.jsonl"
         argv = ["reconstruct", "--pattern", "sheet16", "--port", sim.link_path, "--calibration", str(db)]
         status = cli.main([*argv, "--frames", "150", "--record", str(rec)])
@@ -71,8 +58,6 @@ def test_reconstruct_command_over_a_pty(tmp_path: Path, capsys: pytest.CaptureFi
 def test_pipeline_clamps_and_flags_beyond_limits() -> None:
     pat = origami.load_pattern("tetra4")  # SMA hinges limited to [0, 180] deg
     db = CalibrationDB()
-    from origami.calibration import ChannelCalibration
-
     for ch in range(3):
         db.set("d", ch, ChannelCalibration(120.0, 0.344, 0.344, 0.344, 0.0, 0.0, 0.0, (0.0, 3.0), 0))
     pipe = SensorPipeline(pat, db, "d", window=1)

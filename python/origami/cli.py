@@ -134,16 +134,11 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
         autostream_hz=args.rate_hz,
     )
     if args.write_calibration:
-        from origami.calibration import CalibrationDB, ChannelCalibration
+        from origami.calibration import CalibrationDB
 
         db = CalibrationDB.load(args.write_calibration)
-        for ch in (int(c) for c in sim.pattern.hinge_sensor if c >= 0):
-            s = float(sim.model.sensitivity_ohm_per_rad[ch])
-            db.set(
-                "sim",
-                ch,
-                ChannelCalibration(float(sim.model.r0_ohm[ch]), s, s, s, 0.0, 0.0, 0.0, (-np.pi, np.pi), 0),
-            )
+        for ch, cal in sim.true_calibration().devices["sim"].items():
+            db.set("sim", ch, cal)
         print(f"wrote     {db.save(args.write_calibration)} (device 'sim', the sensors' true values)")
     try:
         print(f"port      {sim.port_path}")
@@ -196,8 +191,9 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
         if not reader.wait_connected(5.0):
             raise OrigamiError(f"cannot open {args.port}")
         info = reader.info()
-        reader.stream(30)
+        # The view first, then the stream, so no frame waits for the viewer to start.
         viewer = SheetViewer(pat, zmq_url=args.zmq_url, open_browser=args.open)
+        reader.stream(30)
         print(f"board     {info}")
         print(f"view      {viewer.web_url}")
         sys.stdout.flush()
@@ -214,7 +210,7 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
         viewer.close()
     if done is not None:
         print(
-            f"frames    {done['frames']} at {done['fps']:.1f} fps; arrival to view "
+            f"frames    {done['frames']} at {done['fps']:.1f} fps, {done['shown']} shown; arrival to view "
             f"{done['latency_mean_s'] * 1e3:.1f} ms mean, {done['latency_max_s'] * 1e3:.1f} ms max"
         )
     print(f"reader    {reader.stats.as_dict()}")

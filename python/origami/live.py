@@ -129,38 +129,47 @@ def run_live(
 ) -> dict[str, float]:
     """Reads frames until ``frames`` have been shown (or forever), processing, recording and showing each.
 
-    Every frame is recorded before it is shown, so a viewer failure never loses a recorded frame. Returns
-    counts and the arrival-to-shown latency (mean and max, s) of what it did.
+    Every frame is processed and recorded before it is shown, so a viewer failure never loses a recorded
+    frame. When frames are waiting behind it (a backlog), a frame is not shown, so the view catches up to
+    the newest instead of replaying stale shapes. Returns counts (processed, shown) and the latency from a
+    frame's arrival off the wire to its view (mean and max, s) over the frames shown.
     """
-    shown, latency = 0, []
+    processed, shown, latency = 0, 0, []
     start = time.monotonic()
-    while frames is None or shown < frames:
+    t0: float | None = None
+    while frames is None or processed < frames:
         frame = reader.read_frame(timeout_s)  # type: ignore[attr-defined]
         if frame is None:
             raise TimeoutError(f"no frame from the device within {timeout_s:g} s")
-        arrived = time.monotonic()
+        # Latency counts from when the reader took the frame off the wire, so a backlog shows in it.
+        arrived = frame.received_s if frame.received_s is not None else time.monotonic()
         result = pipeline.process(frame.resistances_ohm())
+        if t0 is None:
+            t0 = arrived
         if recorder is not None:
             recorder.write(  # type: ignore[attr-defined]
-                arrived - start,
+                arrived - t0,
                 raw_ohm=result.raw_ohm,
                 filtered_ohm=result.filtered_ohm,
                 angles_rad=result.angles_rad,
                 flags=result.flags,
                 seq=frame.seq,
             )
-        if viewer is not None:
+        processed += 1
+        pending = getattr(reader, "pending", lambda: 0)()
+        if viewer is not None and pending == 0:
             coords = pipeline.kinematics.fold(result.angles_rad)
             viewer.show(  # type: ignore[attr-defined]
                 coords, hinge_values=result.angles_rad, flagged=result.flags != 0, arrived_s=arrived
             )
-        latency.append(time.monotonic() - arrived)
-        shown += 1
+            latency.append(time.monotonic() - arrived)
+            shown += 1
     elapsed = time.monotonic() - start
     lat = np.array(latency) if latency else np.zeros(1)
     return {
-        "frames": shown,
-        "fps": shown / elapsed if elapsed > 0 else 0.0,
+        "frames": processed,
+        "shown": shown,
+        "fps": processed / elapsed if elapsed > 0 else 0.0,
         "latency_mean_s": float(lat.mean()),
         "latency_max_s": float(lat.max()),
     }

@@ -33,7 +33,7 @@ import binascii
 import math
 import operator
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from numbers import Real
 from typing import Final, SupportsIndex
 
@@ -348,11 +348,15 @@ class Frame:
         ``(n_channels,)`` resistances in milliohms, 0..:data:`VALUE_MAX`, in channel order; a reading outside
         the front end's range is :data:`UNDER_RANGE` or :data:`OVER_RANGE`. Any iterable of integers (a numpy
         integer array too) is accepted and stored as a tuple of ``int``.
+    received_s : float, optional
+        Host ``time.monotonic()`` when the reader parsed the frame off the wire (not part of the line, and
+        not compared), so latency can be measured from arrival rather than from when it was dequeued.
     """
 
     seq: int
     t_us: int
     values: tuple[int, ...]
+    received_s: float | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seq", _check_u32("seq", self.seq, 0, SEQ_MODULUS - 1))

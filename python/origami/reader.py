@@ -22,6 +22,7 @@ Examples
 from __future__ import annotations
 
 import collections
+import dataclasses
 import logging
 import queue
 import threading
@@ -245,6 +246,10 @@ class SerialReader:
             if frame is None:
                 return
             yield frame
+
+    def pending(self) -> int:
+        """Frames received and not yet read (approximate while the reader thread runs)."""
+        return self._frames.qsize()
 
     def drain(self) -> list[protocol.Frame]:
         """Every frame queued now, without waiting."""
@@ -470,6 +475,7 @@ class SerialReader:
             self._report("board", f"{item.name} {','.join(item.fields)}", item)
 
     def _deliver(self, frame: protocol.Frame) -> None:
+        frame = dataclasses.replace(frame, received_s=time.monotonic())
         while True:
             try:
                 self._frames.put_nowait(frame)

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from origami import protocol
+from origami.calibration import CalibrationDB, ChannelCalibration
 from origami.motions import Motion, get_motion
 
 __all__ = ["FRONT_END_MAX_OHM", "FRONT_END_MIN_OHM", "SensorModel", "SimStats", "SimulatedSheet"]
@@ -356,6 +357,16 @@ class SimulatedSheet:
         with self._lock:
             if self._master is None:
                 self._open_pty()
+
+    def true_calibration(self, device: str = "sim") -> CalibrationDB:
+        """The simulated gauges' true R0 and sensitivity, as a calibration database under ``device``: what
+        a perfect calibration of this sheet would find (no offset, no hysteresis)."""
+        db = CalibrationDB()
+        for ch in (int(c) for c in self.pattern.hinge_sensor if c >= 0):
+            s = float(self.model.sensitivity_ohm_per_rad[ch])
+            r0 = float(self.model.r0_ohm[ch])
+            db.set(device, ch, ChannelCalibration(r0, s, s, s, 0.0, 0.0, 0.0, (-math.pi, math.pi), 0))
+        return db
 
     def close(self) -> None:
         """Stops the thread and closes the pty and the link."""

@@ -1,9 +1,10 @@
 """End-to-end latency of interaction mode 1: simulated board -> pty -> reader -> filter, calibration,
 consistent reconstruction -> meshcat, in one run.
 
-Run as ``python benches/bench_live.py [--frames 600] [--motion w_shape]``. The simulated sheet streams at
-30 Hz over a real pseudo-terminal; ``origami reconstruct`` shows it in a real meshcat server it starts.
-It prints the frame rate held and the latency from a frame's arrival at the host to its view being sent.
+Run as ``python benches/bench_live.py [--frames 600] [--motion w_shape]``. As a user would, it starts
+``origami sim-device`` in its own process (the board streams at 30 Hz over a real pseudo-terminal) and
+runs ``origami reconstruct`` against it, which shows the sheet in a real meshcat server it starts. It
+prints the frame rate held and the latency from a frame's arrival off the wire to its view being sent.
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ import argparse
 import datetime
 import os
 import platform
+import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 from origami import cli
-from origami.simdevice import SimulatedSheet
 
 
 def main() -> None:
@@ -29,16 +32,35 @@ def main() -> None:
         f"{os.cpu_count()} cores"
     )
     with tempfile.TemporaryDirectory() as tmp:
-        sim = SimulatedSheet("sheet16", args.motion, seed=1, autostream_hz=30)
+        link, cal = Path(tmp) / "board", Path(tmp) / "cal.json"
+        board = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "origami",
+                "sim-device",
+                "--motion",
+                args.motion,
+                "--link",
+                str(link),
+                "--write-calibration",
+                str(cal),
+            ],
+            stdout=subprocess.DEVNULL,
+        )
         try:
-            cal = sim.true_calibration().save(Path(tmp) / "cal.json")
+            deadline = time.monotonic() + 30
+            while not (link.exists() and cal.exists()):
+                if time.monotonic() > deadline or board.poll() is not None:
+                    raise SystemExit("the simulated board did not start")
+                time.sleep(0.05)
             cli.main(
                 [
                     "reconstruct",
                     "--pattern",
                     "sheet16",
                     "--port",
-                    sim.link_path,
+                    str(link),
                     "--calibration",
                     str(cal),
                     "--frames",
@@ -48,7 +70,8 @@ def main() -> None:
                 ]
             )
         finally:
-            sim.close()
+            board.terminate()
+            board.wait(10)
 
 
 if __name__ == "__main__":

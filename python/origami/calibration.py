@@ -28,6 +28,7 @@ __all__ = [
     "ChannelCalibration",
     "Sweep",
     "fit_channel",
+    "invert",
     "read_sweep_csv",
 ]
 
@@ -36,6 +37,17 @@ DB_VERSION = 1
 FLAT_BAND_RAD = math.radians(2.0)
 # Fit the two bending directions separately when their sensitivities differ by more than this.
 SPLIT_DIRECTIONS_REL = 0.05
+
+
+def invert(
+    delta_ohm: np.ndarray, sensitivity_pos: np.ndarray | float, sensitivity_neg: np.ndarray | float
+) -> np.ndarray:
+    """Fold angles (rad) of resistance changes from R0 + offset (ohm), through the per-direction slopes.
+
+    The change's sign says which branch it is on (both slopes share a sign). Shapes broadcast.
+    """
+    dr = np.asarray(delta_ohm, dtype=np.float64)
+    return np.where(dr * np.sign(sensitivity_pos) >= 0.0, dr / sensitivity_pos, dr / sensitivity_neg)
 
 
 class CalibrationError(OrigamiError):
@@ -90,10 +102,7 @@ class ChannelCalibration:
     def angle(self, resistance_ohm: np.ndarray | float) -> np.ndarray:
         """Fold angle (rad) of resistances (ohm), inverting the fit: same shape as the input."""
         dr = np.asarray(resistance_ohm, dtype=np.float64) - self.r0_ohm - self.offset_ohm
-        s_pos, s_neg = self.sensitivity_pos_ohm_per_rad, self.sensitivity_neg_ohm_per_rad
-        # The sign of the change says which branch it is on (both slopes share a sign).
-        positive = dr * np.sign(s_pos) >= 0.0
-        return np.where(positive, dr / s_pos, dr / s_neg)
+        return invert(dr, self.sensitivity_pos_ohm_per_rad, self.sensitivity_neg_ohm_per_rad)
 
 
 def read_sweep_csv(path: str | os.PathLike[str]) -> Sweep:
@@ -256,8 +265,7 @@ class CalibrationDB:
         cals = [self.get(device, c) for c in chans]
         fields = ("r0_ohm", "offset_ohm", "sensitivity_pos_ohm_per_rad", "sensitivity_neg_ohm_per_rad")
         r0, off, sp, sn = (np.array([getattr(c, f) for c in cals]) for f in fields)
-        dr = r - r0 - off
-        return np.where(dr * np.sign(sp) >= 0.0, dr / sp, dr / sn)
+        return invert(r - r0 - off, sp, sn)
 
     def to_json(self) -> dict[str, Any]:
         """The database as a JSON-ready dict."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from origami._core import Kinematics, MovingAverage, Pattern
-from origami.calibration import CalibrationDB, CalibrationError
+from origami.calibration import CalibrationDB, CalibrationError, invert
 
 __all__ = ["FLAG_CLAMPED", "FLAG_NO_READING", "FrameResult", "SensorPipeline", "run_live"]
 
@@ -104,8 +104,7 @@ class SensorPipeline:
         clean = np.where(bad, self._last_good, raw)
         self._last_good = clean
         filtered = self.filter.process(clean)
-        dr = filtered - self._r0
-        sensed = np.where(dr * np.sign(self._s_pos) >= 0.0, dr / self._s_pos, dr / self._s_neg)
+        sensed = invert(filtered - self._r0, self._s_pos, self._s_neg)
         measured = np.zeros(self.pattern.n_hinges) if self._previous is None else self._previous.copy()
         measured[self.hinges] = sensed
         clamped = np.clip(measured, self._lo, self._hi)

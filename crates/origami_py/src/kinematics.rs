@@ -411,7 +411,6 @@ impl Kinematics {
             let per_frame_weights = w_all.is_some_and(|w| w.len() != h);
             without_gil(py, false, move || {
                 let options = ReconstructOptions::default();
-                let mut scratch = kin.scratch();
                 let mut reports = Vec::new();
                 for t in 0..frames.unwrap_or(1) {
                     let (done, rest) = dst.split_at_mut(t * h);
@@ -429,7 +428,6 @@ impl Kinematics {
                         start,
                         &mut rest[..h],
                         &options,
-                        &mut scratch,
                     )?;
                     reports.push(report);
                 }

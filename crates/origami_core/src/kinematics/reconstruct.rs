@@ -14,7 +14,6 @@
 //! that would raise the residual is halved. Warm-starting from the previous frame keeps streaming frames
 //! to a few iterations.
 
-use super::forward::Scratch;
 use super::{Kinematics, KinematicsError};
 use crate::math::{rotation_about, rotation_vector, skew, Mat3, Vec3};
 use crate::pattern::Pattern;
@@ -148,9 +147,7 @@ impl Kinematics {
         initial: Option<&[f64]>,
         out: &mut [f64],
         options: &ReconstructOptions,
-        scratch: &mut Scratch,
     ) -> Result<ReconstructReport, KinematicsError> {
-        let _ = scratch;
         self.check_angles(measured, None)?;
         super::forward::check_len("out (one per hinge)", self.n_hinges, out.len())?;
         let h = self.n_hinges;

@@ -255,7 +255,6 @@ mod reconstruct {
             Vec3::new(1.0, 1.0, 0.0),
             Vec3::new(1.0, -1.0, 0.0),
         ];
-        let mut scratch = kin.scratch();
         let opts = ReconstructOptions::default();
         let (mut tree_err, mut rec_err, mut tree_ang, mut rec_ang) = (0.0, 0.0, 0.0, 0.0);
         let mut seed = 12345u64;
@@ -279,7 +278,7 @@ mod reconstruct {
             }
             let mut out = vec![0.0; kin.n_hinges()];
             let report = kin
-                .reconstruct_into(&truth, None, None, &mut out, &opts, &mut scratch)
+                .reconstruct_into(&truth, None, None, &mut out, &opts)
                 .expect("ok");
             assert!(report.residual_before < 1e-12 && report.residual_after < 1e-12);
             assert!(out.iter().zip(&truth).all(|(a, b)| (a - b).abs() < 1e-9));
@@ -287,7 +286,7 @@ mod reconstruct {
             let sigma = 2.0f64.to_radians();
             let measured: Vec<f64> = truth.iter().map(|t| t + sigma * noise()).collect();
             let report = kin
-                .reconstruct_into(&measured, None, None, &mut out, &opts, &mut scratch)
+                .reconstruct_into(&measured, None, None, &mut out, &opts)
                 .expect("ok");
             assert!(report.residual_before > 1e-4, "noise breaks closure");
             assert!(report.residual_after < 1e-6, "trial {trial}: {report:?}");

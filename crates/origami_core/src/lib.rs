@@ -32,3 +32,4 @@ pub mod filter;
 pub mod kinematics;
 pub mod math;
 pub mod pattern;
+pub mod physics;

@@ -3,6 +3,7 @@
 use origami_core::filter::FilterError as CoreFilterError;
 use origami_core::kinematics::KinematicsError as CoreKinematicsError;
 use origami_core::pattern::PatternError as CorePatternError;
+use origami_core::physics::PhysicsError as CorePhysicsError;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
@@ -30,6 +31,12 @@ create_exception!(
     FilterError,
     OrigamiError,
     "A filter cannot be built with these parameters, or was given a NaN or infinite sample. `parameter` names the bad constructor argument; `channel` and `frame` the bad sample (each None when it does not apply)."
+);
+create_exception!(
+    origami,
+    PhysicsError,
+    OrigamiError,
+    "A simulation diverged (NaN or blow-up; the message names the time and tile), or a pattern's tiles cannot be made into colliders."
 );
 create_exception!(
     origami,
@@ -94,12 +101,29 @@ impl ToPyErr for CoreFilterError {
     }
 }
 
+impl ToPyErr for CorePhysicsError {
+    fn to_py(self) -> PyErr {
+        match self {
+            CorePhysicsError::Kinematics(e) => e.to_py(),
+            CorePhysicsError::Diverged { .. } | CorePhysicsError::Geometry { .. } => {
+                PhysicsError::new_err(self.to_string())
+            }
+            CorePhysicsError::Setting { .. }
+            | CorePhysicsError::Length { .. }
+            | CorePhysicsError::NonFinite { .. }
+            | CorePhysicsError::Tile { .. }
+            | CorePhysicsError::Fingertip(_) => PyValueError::new_err(self.to_string()),
+        }
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("OrigamiError", py.get_type::<OrigamiError>())?;
     m.add("PatternError", py.get_type::<PatternError>())?;
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
     m.add("FilterError", py.get_type::<FilterError>())?;
+    m.add("PhysicsError", py.get_type::<PhysicsError>())?;
     m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
     m.add("PatternWarning", py.get_type::<PatternWarning>())?;
     Ok(())

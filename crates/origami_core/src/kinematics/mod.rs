@@ -395,4 +395,4 @@ fn off_plane(pattern: &Pattern) -> (usize, f64) {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

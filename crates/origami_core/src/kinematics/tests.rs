@@ -9,7 +9,7 @@ use super::Kinematics;
 use crate::math::Vec3;
 use crate::pattern::{ParseOptions, Pattern};
 
-fn bundled(name: &str) -> Pattern {
+pub(crate) fn bundled(name: &str) -> Pattern {
     let text = match name {
         "sheet16" => include_str!("../../../../python/origami/patterns/sheet16.fold"),
         "tetra4" => include_str!("../../../../python/origami/patterns/tetra4.fold"),

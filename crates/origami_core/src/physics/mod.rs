@@ -1,0 +1,853 @@
+//! The physics-based virtual robot (paper section 3.2.1), on rapier3d.
+//!
+//! [`Simulation`] turns a [`Pattern`] into a rapier world:
+//!
+//! - every tile is a dynamic rigid body whose collider is the tile polygon extruded by its thickness (split
+//!   into convex pieces when the tile is not convex), inset from its edges by
+//!   [`Settings::contact_inset_m`] so that tiles meeting at a vertex or a seam do not touch when flat;
+//! - the BFS spanning tree of [`Kinematics`] becomes reduced-coordinate multibody joints, which cannot drift,
+//!   and every hinge that closes a loop becomes an impulse revolute joint between two links
+//!   ([`JointMode`] chooses; see `docs/physics.md` for the measurements behind the default);
+//! - hinges are free, passive springs (`-k (theta - rest) - c omega`) or actuated (a force-based joint motor
+//!   toward a target angle, or a commanded torque);
+//! - quadratic air drag acts on every tile, and the paper's "stop on release" drag on tiles no fingertip
+//!   has touched for [`Settings::release_delay_s`];
+//! - fingertips ([`Fingertip`]) are position-driven spheres that go where their input says but stop at
+//!   tiles, and push them with at most the paper's collision force `F_c = M V_h / dt`, plus friction.
+//!
+//! Units are SI and angles radians. A frame is [`Settings::frame_dt_s`] (1/30 s), split into
+//! [`Settings::substeps`] rapier steps. The same inputs give bit-identical outputs (one thread, no sleeping).
+
+mod build;
+mod fingertip;
+#[cfg(test)]
+mod tests;
+
+use rapier3d_f64::prelude::*;
+
+use crate::kinematics::KinematicsError;
+use crate::math::{Mat3, Rigid, Vec3};
+use crate::pattern::{HingeKind, Pattern};
+
+pub use fingertip::{Contact, Fingertip};
+
+/// Why a simulation could not be built or stepped.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum PhysicsError {
+    /// The pattern's tile tree could not be built.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// A setting is out of range.
+    #[error("setting {name} = {value}: {reason}")]
+    Setting {
+        /// The setting's name.
+        name: &'static str,
+        /// Its value, as text.
+        value: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// An input array has the wrong length.
+    #[error("{what} has {got} values, expected {expected}")]
+    Length {
+        /// What the input is.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The expected length.
+        expected: usize,
+    },
+    /// An input value is NaN or infinite where a number is needed.
+    #[error("{what} {index} is not finite ({value})")]
+    NonFinite {
+        /// What the value is.
+        what: &'static str,
+        /// Its index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A tile index is out of range.
+    #[error("tile {tile} does not exist (the pattern has {n_tiles} tiles)")]
+    Tile {
+        /// The index given.
+        tile: usize,
+        /// The number of tiles.
+        n_tiles: usize,
+    },
+    /// A fingertip handle is unknown.
+    #[error("fingertip {0} does not exist")]
+    Fingertip(usize),
+    /// A tile's polygon cannot be made into a collider.
+    #[error("tile {tile}: {reason}")]
+    Geometry {
+        /// The tile.
+        tile: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The state became NaN or blew up; the simulation stops here and must be rebuilt.
+    #[error(
+        "simulation diverged at t = {time_s:.4} s (frame {frame}, substep {substep}): tile {tile} {what}; \
+         lower the frame time, raise the substeps or soften the gains"
+    )]
+    Diverged {
+        /// Simulated time of the failing substep, s.
+        time_s: f64,
+        /// Frame index.
+        frame: u64,
+        /// Substep within the frame.
+        substep: usize,
+        /// The first tile found bad.
+        tile: usize,
+        /// What went wrong.
+        what: String,
+    },
+}
+
+/// How hinges become joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointMode {
+    /// BFS-tree hinges are multibody joints (reduced coordinates, no drift); loop hinges are impulse joints.
+    Multibody,
+    /// Every hinge is an impulse joint (maximal coordinates; the cost grows linearly with the tiles).
+    Impulse,
+    /// [`JointMode::Multibody`] up to [`AUTO_MULTIBODY_MAX_TILES`] tiles, [`JointMode::Impulse`] above.
+    Auto,
+}
+
+impl JointMode {
+    /// Parses `"multibody"`, `"impulse"` or `"auto"`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "multibody" => Some(Self::Multibody),
+            "impulse" => Some(Self::Impulse),
+            "auto" => Some(Self::Auto),
+            _ => None,
+        }
+    }
+
+    /// The name [`JointMode::from_name`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Multibody => "multibody",
+            Self::Impulse => "impulse",
+            Self::Auto => "auto",
+        }
+    }
+}
+
+/// Above this many tiles, [`JointMode::Auto`] uses impulse joints (see `docs/physics.md`).
+pub const AUTO_MULTIBODY_MAX_TILES: usize = 128;
+
+/// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// The tile the kinematic tree is rooted at.
+    pub root: usize,
+    /// Tiles welded to the world where the flat pattern (or `initial_angles`) puts them. Default: the root.
+    pub anchors: Vec<usize>,
+    /// Gravity, m/s^2 (default `[0, 0, -9.81]`; zeros switch it off).
+    pub gravity: [f64; 3],
+    /// Height of a ground plane (`z`, m), or `None` for no ground.
+    pub ground_z_m: Option<f64>,
+    /// Duration of one frame, s (default 1/30).
+    pub frame_dt_s: f64,
+    /// rapier steps per frame (default 8).
+    pub substeps: usize,
+    /// Tile thickness, m, where the pattern gives none (default 1.5 mm).
+    pub thickness_m: f64,
+    /// Tile density, kg/m^3, where the pattern gives no mass (default 1900, glass fibre laminate).
+    pub density_kg_m3: f64,
+    /// Collider inset from the tile polygon's edges, m (default 1.5 mm, the thickness): the hinge gap of the real tiles.
+    pub contact_inset_m: f64,
+    /// Whether tiles collide with each other (pairs joined by a hinge never do).
+    pub tile_contacts: bool,
+    /// How hinges become joints.
+    pub joint_mode: JointMode,
+    /// rapier velocity solver iterations per step (default 8).
+    pub solver_iterations: usize,
+    /// Natural frequency of contact constraints, Hz (rapier's default is 30; thin tiles pushed by a hand
+    /// need stiffer contacts).
+    pub contact_frequency_hz: f64,
+    /// Quadratic drag on every tile, N s^2/m^2: `F = -D |v| v`.
+    pub drag_n_s2_per_m2: f64,
+    /// Quadratic angular drag on every tile, N m s^2: `tau = -D_a |w| w`.
+    pub angular_drag_n_m_s2: f64,
+    /// The paper's "stop on release" drag: tiles of a sheet no fingertip has touched for
+    /// `release_delay_s` are braked at `release_rate_per_s` (a velocity decay rate, 1/s).
+    pub stop_on_release: bool,
+    /// How long after the last fingertip contact the release drag starts, s.
+    pub release_delay_s: f64,
+    /// Decay rate of the release drag, 1/s (default 40: velocity falls by e every 25 ms).
+    pub release_rate_per_s: f64,
+    /// Stiffness of actuated hinges' position motors, N m/rad.
+    pub actuator_stiffness_n_m_per_rad: f64,
+    /// Damping of actuated hinges' position motors, N m s/rad.
+    pub actuator_damping_n_m_s_per_rad: f64,
+    /// Largest torque an actuated hinge's motor gives, N m.
+    pub actuator_max_torque_n_m: f64,
+    /// Stiffness of spring hinges whose pattern gives none, N m/rad.
+    pub spring_stiffness_n_m_per_rad: f64,
+    /// Damping of hinges whose pattern gives none, N m s/rad.
+    pub hinge_damping_n_m_s_per_rad: f64,
+    /// Fingertip friction coefficient.
+    pub fingertip_friction: f64,
+    /// The hand's mass `M` in the paper's contact force `F_c = M V_h / dt`, kg.
+    pub fingertip_mass_kg: f64,
+    /// The hand's top speed, m/s: with the mass it caps the contact force at `M V_max / dt`.
+    pub fingertip_max_speed_m_s: f64,
+    /// Tile-tile friction coefficient.
+    pub tile_friction: f64,
+    /// Speed above which a tile counts as blown up, m/s.
+    pub max_speed_m_s: f64,
+    /// Starting fold angles (H,), rad; `None` uses the pattern's `edges_foldAngle`.
+    pub initial_angles: Option<Vec<f64>>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            root: 0,
+            anchors: vec![0],
+            gravity: [0.0, 0.0, -9.81],
+            ground_z_m: None,
+            frame_dt_s: 1.0 / 30.0,
+            substeps: 8,
+            thickness_m: 1.5e-3,
+            density_kg_m3: 1900.0,
+            contact_inset_m: 1.5e-3,
+            tile_contacts: true,
+            joint_mode: JointMode::Auto,
+            solver_iterations: 8,
+            contact_frequency_hz: 120.0,
+            drag_n_s2_per_m2: 0.05,
+            angular_drag_n_m_s2: 2.0e-7,
+            stop_on_release: false,
+            release_delay_s: 0.05,
+            release_rate_per_s: 40.0,
+            actuator_stiffness_n_m_per_rad: 0.05,
+            actuator_damping_n_m_s_per_rad: 5.0e-4,
+            actuator_max_torque_n_m: 0.05,
+            spring_stiffness_n_m_per_rad: 1.0e-4,
+            hinge_damping_n_m_s_per_rad: 1.0e-6,
+            fingertip_friction: 0.8,
+            fingertip_mass_kg: 0.02,
+            fingertip_max_speed_m_s: 1.0,
+            tile_friction: 0.3,
+            max_speed_m_s: 50.0,
+            initial_angles: None,
+        }
+    }
+}
+
+/// How a hinge is driven this frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Drive {
+    /// No drive (free or spring hinge, or an actuated hinge left alone).
+    None,
+    /// Position motor toward a target angle, rad.
+    Target(f64),
+    /// A commanded torque, N m (positive folds toward positive angles).
+    Torque(f64),
+}
+
+/// One hinge as the world holds it.
+#[derive(Debug, Clone)]
+struct HingeJoint {
+    kind: HingeKind,
+    /// Parent and child tile: the child turns by `+angle` about `axis` relative to the parent.
+    tiles: [usize; 2],
+    /// Unit axis and a point on it, in the parent tile's body frame (= flat frame minus its centroid).
+    axis: Vec3,
+    point_in_parent: Vec3,
+    point_in_child: Vec3,
+    /// Second axis point, in both body frames, for the closure error.
+    far_in_parent: Vec3,
+    far_in_child: Vec3,
+    stiffness: f64,
+    damping: f64,
+    rest: f64,
+    drive: Drive,
+    /// Unwrapped angle and its last wrapped reading.
+    angle: f64,
+    joint: JointRef,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum JointRef {
+    Multibody(MultibodyJointHandle),
+    Impulse(ImpulseJointHandle),
+}
+
+/// Total energy and its parts, J.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Energy {
+    /// Kinetic energy of the tiles.
+    pub kinetic_j: f64,
+    /// Gravitational potential energy of the tiles, zero at `z = 0`.
+    pub gravity_j: f64,
+    /// Energy stored in hinge springs (passive springs and actuator motors).
+    pub spring_j: f64,
+}
+
+impl Energy {
+    /// The sum of the parts.
+    pub fn total_j(&self) -> f64 {
+        self.kinetic_j + self.gravity_j + self.spring_j
+    }
+}
+
+/// The physics world of one pattern.
+pub struct Simulation {
+    settings: Settings,
+    n_tiles: usize,
+    /// Per tile: its body, and its flat centroid (the body frame's origin in the flat pattern).
+    tile_body: Vec<RigidBodyHandle>,
+    tile_centroid: Vec<Vec3>,
+    collider_tile: std::collections::HashMap<ColliderHandle, usize>,
+    /// Component (connected set of tiles) of each tile, for the release drag.
+    tile_component: Vec<usize>,
+    component_last_touch_s: Vec<f64>,
+    hinges: Vec<HingeJoint>,
+    loop_hinges: Vec<usize>,
+    fingertips: Vec<Fingertip>,
+    joint_mode: JointMode,
+    // rapier state
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: DefaultBroadPhase,
+    narrow_phase: NarrowPhase,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    params: IntegrationParameters,
+    time_s: f64,
+    frame: u64,
+}
+
+pub(super) fn to_glam(v: &Vec3) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn from_glam(v: Vector) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
+
+pub(super) fn rigid_from_pose(pose: &Pose) -> Rigid {
+    let m = glamx::DMat3::from_quat(pose.rotation);
+    let rotation = Mat3::from_fn(|r, c| m.col(c)[r]);
+    Rigid {
+        rotation,
+        translation: from_glam(pose.translation),
+    }
+}
+
+pub(super) fn pose_from_rigid(rigid: &Rigid) -> Pose {
+    let r = &rigid.rotation;
+    let m = glamx::DMat3::from_cols_array(&[
+        r[(0, 0)],
+        r[(1, 0)],
+        r[(2, 0)],
+        r[(0, 1)],
+        r[(1, 1)],
+        r[(2, 1)],
+        r[(0, 2)],
+        r[(1, 2)],
+        r[(2, 2)],
+    ]);
+    Pose::from_parts(
+        to_glam(&rigid.translation),
+        glamx::DQuat::from_mat3(&m).normalize(),
+    )
+}
+
+pub(super) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), PhysicsError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(PhysicsError::NonFinite {
+            what,
+            index,
+            value: values[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+impl Simulation {
+    /// Builds the world of `pattern` with `settings`.
+    pub fn new(pattern: &Pattern, settings: Settings) -> Result<Self, PhysicsError> {
+        build::build(pattern, settings)
+    }
+
+    /// The settings the world was built with.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The joint formulation in use (never [`JointMode::Auto`]).
+    pub fn joint_mode(&self) -> JointMode {
+        self.joint_mode
+    }
+
+    /// Number of tiles.
+    pub fn n_tiles(&self) -> usize {
+        self.n_tiles
+    }
+
+    /// Number of hinges.
+    pub fn n_hinges(&self) -> usize {
+        self.hinges.len()
+    }
+
+    /// The hinges that close loops (impulse joints in multibody mode), ascending.
+    pub fn loop_hinges(&self) -> &[usize] {
+        &self.loop_hinges
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Frames stepped so far.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// Hinge angles (H,), rad, unwrapped since the start.
+    pub fn hinge_angles(&self) -> Vec<f64> {
+        self.hinges.iter().map(|h| h.angle).collect()
+    }
+
+    /// Hinge angular velocities (H,), rad/s.
+    pub fn hinge_velocities(&self) -> Vec<f64> {
+        (0..self.hinges.len()).map(|h| self.hinge_velocity(h)).collect()
+    }
+
+    fn hinge_velocity(&self, h: usize) -> f64 {
+        let hinge = &self.hinges[h];
+        let parent = &self.bodies[self.tile_body[hinge.tiles[0]]];
+        let child = &self.bodies[self.tile_body[hinge.tiles[1]]];
+        let axis_world = parent.rotation() * to_glam(&hinge.axis);
+        (child.angvel() - parent.angvel()).dot(axis_world)
+    }
+
+    /// `world_from_tile` of every tile: maps the tile's flat pattern coordinates to the world.
+    pub fn tile_poses(&self) -> Vec<Rigid> {
+        (0..self.n_tiles).map(|t| self.world_from_tile(t)).collect()
+    }
+
+    fn world_from_tile(&self, tile: usize) -> Rigid {
+        let body = rigid_from_pose(self.bodies[self.tile_body[tile]].position());
+        body.compose(&Rigid {
+            rotation: Mat3::identity(),
+            translation: -self.tile_centroid[tile],
+        })
+    }
+
+    /// Loop-closure error of every loop hinge (in [`Simulation::loop_hinges`] order): the largest distance,
+    /// m, between the hinge's axis end points as the two tiles place them, and the angle, rad, between the
+    /// axis as each tile carries it.
+    pub fn closure_errors(&self) -> Vec<(f64, f64)> {
+        self.loop_hinges
+            .iter()
+            .map(|&h| {
+                let hinge = &self.hinges[h];
+                let p = self.bodies[self.tile_body[hinge.tiles[0]]].position();
+                let c = self.bodies[self.tile_body[hinge.tiles[1]]].position();
+                let gap = |a: &Vec3, b: &Vec3| {
+                    (p.transform_point(to_glam(a)) - c.transform_point(to_glam(b))).length()
+                };
+                let d = gap(&hinge.point_in_parent, &hinge.point_in_child)
+                    .max(gap(&hinge.far_in_parent, &hinge.far_in_child));
+                let ap = p.rotation * to_glam(&hinge.axis);
+                let ac = c.rotation * to_glam(&hinge.axis);
+                (d, ap.cross(ac).length().atan2(ap.dot(ac)))
+            })
+            .collect()
+    }
+
+    /// Kinetic, gravitational and spring energy.
+    pub fn energy(&self) -> Energy {
+        let g = Vector::from(self.settings.gravity);
+        let mut e = Energy::default();
+        for &b in &self.tile_body {
+            let rb = &self.bodies[b];
+            if !rb.is_dynamic() {
+                continue;
+            }
+            e.kinetic_j += rb.kinetic_energy();
+            e.gravity_j -= rb.mass() * g.dot(rb.center_of_mass());
+        }
+        for h in &self.hinges {
+            e.spring_j += 0.5 * h.stiffness * (h.angle - h.rest).powi(2);
+            if let Drive::Target(target) = h.drive {
+                e.spring_j += 0.5 * self.settings.actuator_stiffness_n_m_per_rad * (h.angle - target).powi(2);
+            }
+        }
+        e
+    }
+
+    /// Sets position targets (H,), rad, for actuated hinges. NaN leaves a hinge as it is; a finite value on a
+    /// hinge that is not actuated is an error.
+    pub fn set_hinge_targets(&mut self, targets: &[f64]) -> Result<(), PhysicsError> {
+        self.check_actuated("hinge target", targets, |t| !t.is_nan())?;
+        for (h, &t) in targets.iter().enumerate() {
+            if !t.is_nan() {
+                if !t.is_finite() {
+                    return Err(PhysicsError::NonFinite {
+                        what: "hinge target",
+                        index: h,
+                        value: t,
+                    });
+                }
+                self.hinges[h].drive = Drive::Target(t);
+                self.apply_drive(h);
+            }
+        }
+        Ok(())
+    }
+
+    /// Commands torques (H,), N m, on actuated hinges; positive folds toward positive angles. NaN leaves a
+    /// hinge as it is. A torque replaces the hinge's position target until a new target is set.
+    pub fn set_hinge_torques(&mut self, torques: &[f64]) -> Result<(), PhysicsError> {
+        self.check_actuated("hinge torque", torques, |t| !t.is_nan())?;
+        for (h, &t) in torques.iter().enumerate() {
+            if !t.is_nan() {
+                if !t.is_finite() {
+                    return Err(PhysicsError::NonFinite {
+                        what: "hinge torque",
+                        index: h,
+                        value: t,
+                    });
+                }
+                self.hinges[h].drive = Drive::Torque(t);
+                self.apply_drive(h);
+            }
+        }
+        Ok(())
+    }
+
+    /// Releases every actuated hinge (no target, no torque).
+    pub fn release_actuators(&mut self) {
+        for h in 0..self.hinges.len() {
+            if self.hinges[h].drive != Drive::None {
+                self.hinges[h].drive = Drive::None;
+                self.apply_drive(h);
+            }
+        }
+    }
+
+    fn check_actuated(
+        &self,
+        what: &'static str,
+        values: &[f64],
+        is_set: impl Fn(f64) -> bool,
+    ) -> Result<(), PhysicsError> {
+        if values.len() != self.hinges.len() {
+            return Err(PhysicsError::Length {
+                what,
+                got: values.len(),
+                expected: self.hinges.len(),
+            });
+        }
+        for (h, &v) in values.iter().enumerate() {
+            if is_set(v) && self.hinges[h].kind != HingeKind::Actuated {
+                return Err(PhysicsError::Setting {
+                    name: what,
+                    value: format!("{v} on hinge {h}"),
+                    reason: "only actuated hinges take commands (pass NaN for the others)",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes hinge `h`'s drive into its joint's motor.
+    ///
+    /// On a multibody joint the passive spring is rapier's implicit joint spring and the motor is the
+    /// actuator alone. An impulse joint has no spring, so its motor carries both: two springs
+    /// `k1 (q - r1) + k2 (q - r2)` are one spring of stiffness `k1 + k2` at the weighted rest angle.
+    fn apply_drive(&mut self, h: usize) {
+        let s = &self.settings;
+        let hinge = &self.hinges[h];
+        let (target, k, c) = match hinge.drive {
+            Drive::Target(t) => (
+                t,
+                s.actuator_stiffness_n_m_per_rad,
+                s.actuator_damping_n_m_s_per_rad,
+            ),
+            _ => (0.0, 0.0, 0.0),
+        };
+        let set = |data: &mut GenericJoint, target: f64, k: f64, c: f64, max: f64| {
+            data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+            data.set_motor_position(JointAxis::AngX, target, k, c);
+            data.set_motor_max_force(JointAxis::AngX, max);
+        };
+        match hinge.joint {
+            JointRef::Multibody(handle) => {
+                if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
+                    if let Some(link) = mb.link_mut(link) {
+                        set(
+                            &mut link.joint.data,
+                            target,
+                            k,
+                            c,
+                            if k > 0.0 { s.actuator_max_torque_n_m } else { 0.0 },
+                        );
+                    }
+                }
+            }
+            JointRef::Impulse(handle) => {
+                let k_sum = k + hinge.stiffness;
+                let rest = if k_sum > 0.0 {
+                    (k * target + hinge.stiffness * hinge.rest) / k_sum
+                } else {
+                    0.0
+                };
+                if let Some(joint) = self.impulse_joints.get_mut(handle, true) {
+                    set(&mut joint.data, rest, k_sum, c + hinge.damping, f64::MAX);
+                }
+            }
+        }
+    }
+
+    /// Adds a fingertip sphere of `radius_m` at `position` (world, m); returns its handle.
+    pub fn add_fingertip(&mut self, position: [f64; 3], radius_m: f64) -> Result<usize, PhysicsError> {
+        check_finite("fingertip coordinate", &position)?;
+        if !(radius_m.is_finite() && radius_m > 0.0) {
+            return Err(PhysicsError::Setting {
+                name: "radius",
+                value: radius_m.to_string(),
+                reason: "must be finite and > 0",
+            });
+        }
+        let tip = Fingertip::new(
+            &mut self.bodies,
+            &mut self.colliders,
+            Vector::from(position),
+            radius_m,
+            &self.settings,
+        );
+        self.fingertips.push(tip);
+        Ok(self.fingertips.len() - 1)
+    }
+
+    /// Sets where fingertip `handle` should be at the end of the next frame (world, m).
+    pub fn move_fingertip(&mut self, handle: usize, position: [f64; 3]) -> Result<(), PhysicsError> {
+        check_finite("fingertip coordinate", &position)?;
+        let tip = self
+            .fingertips
+            .get_mut(handle)
+            .ok_or(PhysicsError::Fingertip(handle))?;
+        tip.target = Vector::from(position);
+        Ok(())
+    }
+
+    /// Where fingertip `handle` is (world, m): where its input put it, or where a tile stopped it.
+    pub fn fingertip_position(&self, handle: usize) -> Result<[f64; 3], PhysicsError> {
+        let tip = self
+            .fingertips
+            .get(handle)
+            .ok_or(PhysicsError::Fingertip(handle))?;
+        Ok(self.bodies[tip.body].translation().into())
+    }
+
+    /// The contacts fingertip `handle` made in the last substep.
+    pub fn fingertip_contacts(&self, handle: usize) -> Result<&[Contact], PhysicsError> {
+        let tip = self
+            .fingertips
+            .get(handle)
+            .ok_or(PhysicsError::Fingertip(handle))?;
+        Ok(&tip.contacts)
+    }
+
+    /// Number of fingertips.
+    pub fn n_fingertips(&self) -> usize {
+        self.fingertips.len()
+    }
+
+    /// The deepest interpenetration, m, between any two tiles that share no hinge (0 when none touch).
+    pub fn max_tile_penetration_m(&self) -> f64 {
+        let mut deepest: f64 = 0.0;
+        for pair in self.narrow_phase.contact_pairs() {
+            let (Some(&a), Some(&b)) = (
+                self.collider_tile.get(&pair.collider1),
+                self.collider_tile.get(&pair.collider2),
+            ) else {
+                continue;
+            };
+            if a == b {
+                continue;
+            }
+            for m in pair.manifolds() {
+                for p in &m.points {
+                    deepest = deepest.max(-p.dist);
+                }
+            }
+        }
+        deepest
+    }
+
+    /// Runs `n` frames. On divergence the error names the time and tile; the world is then unusable.
+    pub fn step(&mut self, n: usize) -> Result<(), PhysicsError> {
+        for _ in 0..n {
+            self.step_frame()?;
+        }
+        Ok(())
+    }
+
+    fn step_frame(&mut self) -> Result<(), PhysicsError> {
+        let substeps = self.settings.substeps;
+        let dt = self.params.dt;
+        for tip in &mut self.fingertips {
+            tip.begin_frame(&self.bodies);
+        }
+        for sub in 0..substeps {
+            let alpha = (sub + 1) as f64 / substeps as f64;
+            for b in &self.tile_body {
+                if let Some(rb) = self.bodies.get_mut(*b) {
+                    rb.reset_forces(false);
+                    rb.reset_torques(false);
+                }
+            }
+            self.apply_torques();
+            self.apply_drag();
+            for tip in &self.fingertips {
+                tip.drive(alpha, dt, &self.settings, &mut self.bodies);
+            }
+            self.pipeline.step(
+                Vector::from(self.settings.gravity),
+                &self.params,
+                &mut self.islands,
+                &mut self.broad_phase,
+                &mut self.narrow_phase,
+                &mut self.bodies,
+                &mut self.colliders,
+                &mut self.impulse_joints,
+                &mut self.multibody_joints,
+                &mut self.soft_bodies,
+                &mut self.ccd,
+                &(),
+                &(),
+            );
+            self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;
+            self.check(sub)?;
+            self.update_angles();
+            for i in 0..self.fingertips.len() {
+                let touched = self.fingertips[i].read_contacts(
+                    dt,
+                    &self.colliders,
+                    &self.narrow_phase,
+                    &self.collider_tile,
+                );
+                for tile in touched {
+                    self.component_last_touch_s[self.tile_component[tile]] = self.time_s;
+                }
+            }
+        }
+        self.frame += 1;
+        self.time_s = self.frame as f64 * self.settings.frame_dt_s;
+        Ok(())
+    }
+
+    /// Commanded torques, as equal and opposite user torques on the hinge's two tiles.
+    fn apply_torques(&mut self) {
+        for h in &self.hinges {
+            let Drive::Torque(tau) = h.drive else { continue };
+            let tau = tau.clamp(
+                -self.settings.actuator_max_torque_n_m,
+                self.settings.actuator_max_torque_n_m,
+            );
+            let axis = self.bodies[self.tile_body[h.tiles[0]]].rotation() * to_glam(&h.axis);
+            if let Some(rb) = self.bodies.get_mut(self.tile_body[h.tiles[1]]) {
+                rb.add_torque(axis * tau, true);
+            }
+            if let Some(rb) = self.bodies.get_mut(self.tile_body[h.tiles[0]]) {
+                rb.add_torque(-axis * tau, true);
+            }
+        }
+    }
+
+    /// Quadratic air drag, plus the release drag on sheets no fingertip has touched lately.
+    fn apply_drag(&mut self) {
+        let s = &self.settings;
+        let dt = self.params.dt;
+        for (tile, &b) in self.tile_body.iter().enumerate() {
+            let Some(rb) = self.bodies.get_mut(b) else {
+                continue;
+            };
+            if !rb.is_dynamic() {
+                continue;
+            }
+            let (v, w) = (rb.linvel(), rb.angvel());
+            let released = s.stop_on_release
+                && self.time_s - self.component_last_touch_s[self.tile_component[tile]] >= s.release_delay_s;
+            let rate = if released { s.release_rate_per_s } else { 0.0 };
+            let m = rb.mass();
+            let inertia = rb.mass_properties().local_mprops.principal_inertia();
+            let i_min = inertia.x.min(inertia.y).min(inertia.z);
+            // Explicit drag is clamped so that it never more than stops a free tile within one step.
+            let lin = (s.drag_n_s2_per_m2 * v.length() + rate * m).min(m / dt);
+            let ang = (s.angular_drag_n_m_s2 * w.length() + rate * i_min).min(i_min / dt);
+            rb.add_force(-v * lin, false);
+            rb.add_torque(-w * ang, false);
+        }
+    }
+
+    fn check(&self, substep: usize) -> Result<(), PhysicsError> {
+        for (tile, &b) in self.tile_body.iter().enumerate() {
+            let rb = &self.bodies[b];
+            let (x, v, w) = (rb.translation(), rb.linvel(), rb.angvel());
+            let what = if !(x.is_finite() && v.is_finite() && w.is_finite()) {
+                "has a NaN or infinite pose or velocity".to_string()
+            } else if v.length() > self.settings.max_speed_m_s {
+                format!(
+                    "moves at {:.1} m/s (limit {} m/s)",
+                    v.length(),
+                    self.settings.max_speed_m_s
+                )
+            } else {
+                continue;
+            };
+            return Err(PhysicsError::Diverged {
+                time_s: self.time_s,
+                frame: self.frame,
+                substep,
+                tile,
+                what,
+            });
+        }
+        Ok(())
+    }
+
+    /// Reads every hinge's angle from its two tiles' poses, unwrapping across +-pi.
+    fn update_angles(&mut self) {
+        for h in 0..self.hinges.len() {
+            let hinge = &self.hinges[h];
+            let p = self.bodies[self.tile_body[hinge.tiles[0]]].rotation();
+            let c = self.bodies[self.tile_body[hinge.tiles[1]]].rotation();
+            let rel = p.inverse() * *c;
+            let axis = to_glam(&hinge.axis);
+            let v = Vector::new(rel.x, rel.y, rel.z);
+            let wrapped = 2.0 * v.dot(axis).atan2(rel.w);
+            let prev = hinge.angle;
+            let turns = ((prev - wrapped) / std::f64::consts::TAU).round();
+            self.hinges[h].angle = wrapped + turns * std::f64::consts::TAU;
+        }
+    }
+
+    /// The pattern-frame centroid of `tile` (its body frame's origin when flat).
+    pub fn tile_centroid(&self, tile: usize) -> Result<[f64; 3], PhysicsError> {
+        self.tile_centroid
+            .get(tile)
+            .map(|c| [c.x, c.y, c.z])
+            .ok_or(PhysicsError::Tile {
+                tile,
+                n_tiles: self.n_tiles,
+            })
+    }
+}

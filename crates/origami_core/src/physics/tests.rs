@@ -1,0 +1,170 @@
+//! Tests of the physics world: placement, springs, actuators, limits, determinism and divergence.
+
+#![allow(clippy::unwrap_used)]
+
+use std::f64::consts::PI;
+
+use super::{JointMode, PhysicsError, Settings, Simulation};
+use crate::kinematics::tests::bundled;
+use crate::kinematics::Kinematics;
+
+fn no_gravity() -> Settings {
+    Settings {
+        gravity: [0.0; 3],
+        ..Settings::default()
+    }
+}
+
+#[test]
+fn tiles_start_where_kinematics_puts_them() {
+    for mode in [JointMode::Multibody, JointMode::Impulse] {
+        let pat = bundled("tetra4");
+        let sim = Simulation::new(
+            &pat,
+            Settings {
+                joint_mode: mode,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        let kin = Kinematics::new(&pat, 0).unwrap();
+        let expected = kin.tile_poses(&pat.hinge_fold_angles()).unwrap();
+        for (got, want) in sim.tile_poses().iter().zip(&expected) {
+            assert!((got.rotation - want.rotation).abs().max() < 1e-9, "{mode:?}");
+            assert!((got.translation - want.translation).norm() < 1e-9, "{mode:?}");
+        }
+        for (a, b) in sim.hinge_angles().iter().zip(pat.hinge_fold_angles()) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn angles_are_read_back_from_poses_after_a_step() {
+    let pat = bundled("sheet16");
+    let angles: Vec<f64> = (0..pat.n_hinges()).map(|_| 0.0).collect();
+    let mut sim = Simulation::new(
+        &pat,
+        Settings {
+            initial_angles: Some(angles),
+            ..no_gravity()
+        },
+    )
+    .unwrap();
+    sim.step(1).unwrap();
+    let kin = Kinematics::new(&pat, 0).unwrap();
+    let poses = kin.tile_poses(&sim.hinge_angles()).unwrap();
+    for (got, want) in sim.tile_poses().iter().zip(&poses) {
+        assert!((got.translation - want.translation).norm() < 1e-9);
+    }
+}
+
+#[test]
+fn a_spring_hinge_returns_to_rest() {
+    // dual_tetra's hinge 6 is a Kapton spring between the two modules.
+    let pat = bundled("dual_tetra");
+    let mut initial = vec![0.0; pat.n_hinges()];
+    initial[6] = PI / 2.0;
+    let settings = Settings {
+        initial_angles: Some(initial),
+        ..no_gravity()
+    };
+    let mut sim = Simulation::new(&pat, settings).unwrap();
+    sim.step(30 * 20).unwrap();
+    let a = sim.hinge_angles()[6];
+    assert!(
+        a.abs() < 2f64.to_radians(),
+        "spring hinge at {:.2} deg after 20 s",
+        a.to_degrees()
+    );
+}
+
+#[test]
+fn actuated_tetrahedron_closes() {
+    let pat = bundled("tetra4");
+    let targets = pat.hinge_fold_angles();
+    let settings = Settings {
+        initial_angles: Some(vec![0.0; 3]),
+        ..Settings::default()
+    };
+    let mut sim = Simulation::new(&pat, settings).unwrap();
+    sim.set_hinge_targets(&targets).unwrap();
+    sim.step(30 * 5).unwrap();
+    let kin = Kinematics::new(&pat, 0).unwrap();
+    let coords = kin.fold(&sim.hinge_angles()).unwrap();
+    let _ = coords;
+    for (a, t) in sim.hinge_angles().iter().zip(&targets) {
+        assert!(
+            (a - t).abs() < 3f64.to_radians(),
+            "hinge at {:.2} deg, target {:.2}",
+            a.to_degrees(),
+            t.to_degrees()
+        );
+    }
+}
+
+#[test]
+fn same_inputs_give_bit_identical_outputs() {
+    let run = || {
+        let pat = bundled("sheet16");
+        let mut sim = Simulation::new(&pat, Settings::default()).unwrap();
+        let f = sim.add_fingertip([0.035, 0.035, 0.01], 0.004).unwrap();
+        for i in 0..30 {
+            sim.move_fingertip(f, [0.035, 0.035, 0.01 - 0.0005 * i as f64])
+                .unwrap();
+            sim.step(1).unwrap();
+        }
+        (sim.hinge_angles(), sim.tile_poses())
+    };
+    let (a1, p1) = run();
+    let (a2, p2) = run();
+    assert_eq!(
+        a1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        a2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(p1, p2);
+}
+
+#[test]
+fn blow_up_is_an_error_not_garbage() {
+    let pat = bundled("tetra4");
+    let settings = Settings {
+        initial_angles: Some(vec![0.0; 3]),
+        actuator_max_torque_n_m: 1.0e3,
+        max_speed_m_s: 5.0,
+        ..Settings::default()
+    };
+    let mut sim = Simulation::new(&pat, settings).unwrap();
+    sim.set_hinge_torques(&[1.0e3, 0.0, 0.0]).unwrap();
+    let err = sim.step(100).unwrap_err();
+    assert!(matches!(err, PhysicsError::Diverged { tile: 1, .. }), "{err}");
+    assert!(err.to_string().contains("tile 1"), "{err}");
+}
+
+#[test]
+fn bad_settings_are_named() {
+    let pat = bundled("tetra4");
+    let err = Simulation::new(
+        &pat,
+        Settings {
+            substeps: 0,
+            ..Settings::default()
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("substeps"), "{err}");
+    let err = Simulation::new(
+        &pat,
+        Settings {
+            anchors: vec![9],
+            ..Settings::default()
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("tile 9"), "{err}");
+    let mut sim = Simulation::new(&pat, Settings::default()).unwrap();
+    let err = sim.set_hinge_targets(&[0.0, 0.0]).unwrap_err();
+    assert!(err.to_string().contains("expected 3"), "{err}");
+}

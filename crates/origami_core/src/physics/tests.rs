@@ -127,18 +127,18 @@ fn same_inputs_give_bit_identical_outputs() {
 
 #[test]
 fn blow_up_is_an_error_not_garbage() {
-    let pat = bundled("tetra4");
+    // An absurd gravity flings the free tiles past the speed limit within the first substep.
+    let pat = bundled("sheet16");
     let settings = Settings {
-        initial_angles: Some(vec![0.0; 3]),
-        actuator_max_torque_n_m: 1.0e3,
-        max_speed_m_s: 5.0,
+        gravity: [0.0, 0.0, -1.0e6],
         ..Settings::default()
     };
     let mut sim = Simulation::new(&pat, settings).unwrap();
-    sim.set_hinge_torques(&[1.0e3, 0.0, 0.0]).unwrap();
-    let err = sim.step(100).unwrap_err();
-    assert!(matches!(err, PhysicsError::Diverged { tile: 1, .. }), "{err}");
-    assert!(err.to_string().contains("tile 1"), "{err}");
+    let err = sim.step(10).unwrap_err();
+    match err {
+        PhysicsError::Diverged { frame, substep, .. } => assert_eq!((frame, substep), (0, 0)),
+        other => panic!("expected a divergence, got {other}"),
+    }
 }
 
 #[test]

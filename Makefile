@@ -11,8 +11,8 @@ install:
 lint:
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(PY) -m ruff check python tests benches
-	$(PY) -m ruff format --check python tests benches
+	$(PY) -m ruff check python tests benches examples
+	$(PY) -m ruff format --check python tests benches examples
 	$(PY) -m mypy.stubtest origami._core
 
 # The bindings crate links libpython, so its behaviour is tested through pytest instead.

@@ -303,7 +303,7 @@ impl Simulation {
         })
     }
 
-    /// Loop-closure error of each loop hinge (L, 2) float64: the largest gap between the hinge axis end
+    /// Closure error of each drift hinge (D, 2) float64: the largest gap between the hinge axis end
     /// points as the two tiles place them (m), and the angle between the axis as each carries it (rad).
     fn closure_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.with(|sim| {

@@ -529,6 +529,9 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         tile_component,
         component_last_touch_s: vec![f64::NEG_INFINITY; n_components],
         hinges,
+        drift_hinges: (0..n_hinges)
+            .filter(|&h| joint_mode == JointMode::Impulse || !in_tree[h])
+            .collect(),
         loop_hinges,
         fingertips: Vec::new(),
         joint_mode,

@@ -311,6 +311,8 @@ pub struct Simulation {
     component_last_touch_s: Vec<f64>,
     hinges: Vec<HingeJoint>,
     loop_hinges: Vec<usize>,
+    /// Hinges held by impulse joints, which can drift: the loop hinges, or every hinge in impulse mode.
+    drift_hinges: Vec<usize>,
     fingertips: Vec<Fingertip>,
     joint_mode: JointMode,
     // rapier state
@@ -448,11 +450,17 @@ impl Simulation {
         })
     }
 
-    /// Loop-closure error of every loop hinge (in [`Simulation::loop_hinges`] order): the largest distance,
-    /// m, between the hinge's axis end points as the two tiles place them, and the angle, rad, between the
-    /// axis as each tile carries it.
+    /// The hinges held by impulse joints, whose constraint can drift: the loop hinges in multibody mode,
+    /// every hinge in impulse mode. Ascending.
+    pub fn drift_hinges(&self) -> &[usize] {
+        &self.drift_hinges
+    }
+
+    /// Closure error of every hinge in [`Simulation::drift_hinges`]: the largest distance, m, between the
+    /// hinge's axis end points as its two tiles place them, and the angle, rad, between the axis as each
+    /// tile carries it. Multibody hinges cannot drift.
     pub fn closure_errors(&self) -> Vec<(f64, f64)> {
-        self.loop_hinges
+        self.drift_hinges
             .iter()
             .map(|&h| {
                 let hinge = &self.hinges[h];

@@ -1,0 +1,205 @@
+"""The physics world (issue: physics-based virtual robot): each demo of examples/ run and checked, plus the
+API's errors, determinism and state read-outs."""
+
+from __future__ import annotations
+
+import importlib.util
+import pathlib
+import sys
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+import origami
+from origami.simulate import meeting_gaps, meeting_pairs
+
+EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+
+
+def example(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_initial_state_matches_kinematics() -> None:
+    pat = origami.load_pattern("tetra4")
+    sim = origami.Simulation(pat)
+    np.testing.assert_allclose(sim.hinge_angles(), pat.hinge_fold_angles, atol=1e-12)
+    np.testing.assert_allclose(
+        sim.tile_poses(), origami.Kinematics(pat).tile_poses(pat.hinge_fold_angles), atol=1e-9
+    )
+    assert sim.time == 0.0 and sim.frame == 0
+    sim.step(3)
+    assert sim.frame == 3 and sim.time == pytest.approx(0.1)
+
+
+def test_spring_hinge_returns_to_rest_and_stays() -> None:
+    angles = example("spring_release").spring_return(seconds=10.0)
+    assert angles[0] > 80.0
+    assert np.abs(angles[-60:]).max() < 1.0  # the last 2 s within 1 deg of rest
+
+
+def test_stop_on_release_brings_the_sheet_to_rest_within_half_a_second() -> None:
+    demo = example("spring_release")
+    with_drag = demo.rest_time(demo.flick_and_stop(True))
+    without = demo.rest_time(demo.flick_and_stop(False))
+    assert with_drag < 0.5
+    assert with_drag < without
+
+
+def test_fingertip_folds_the_corner_pair_without_passing_through() -> None:
+    r = example("fingertip_fold").run()
+    final = r["angles_deg"][-1]
+    assert final[8] == pytest.approx(90.0, abs=5.0) and final[9] == pytest.approx(90.0, abs=5.0)
+    assert np.abs(np.delete(final, [8, 9])).max() < 1.0
+    assert r["penetration_m"].max() < 0.2e-3
+    # The fingertip centre never reaches the tile it pushes from below.
+    assert r["side_m"].max() < -0.002
+
+
+def test_actuated_tetrahedron_closes_with_tips_within_1_mm() -> None:
+    r = example("tetra_close").run()
+    assert r["max_gap_m"] < 1e-3
+    np.testing.assert_allclose(r["angles_deg"], 109.47, atol=2.0)
+
+
+def test_cube_net_folds_to_a_closed_box() -> None:
+    pairs = meeting_pairs(origami.load_pattern("cube"))
+    assert len(pairs) >= 7  # the seams of the box
+    r = example("cube_box").run()
+    assert r["max_gap_m"] < 1e-3
+    np.testing.assert_allclose(r["angles_deg"], 90.0, atol=2.0)
+
+
+def test_dual_module_folds_one_module_then_the_other() -> None:
+    r = example("dual_module").run()
+    first, second = r["after_first_deg"], r["after_second_deg"]
+    np.testing.assert_allclose(first[:3], 109.47, atol=2.0)
+    assert np.abs(first[3:6]).max() < 2.0  # module 2 waits
+    np.testing.assert_allclose(second[:6], 109.47, atol=2.0)
+    assert r["gaps_after_second_m"].max() < 1e-3
+
+
+def test_ten_minute_poked_run_keeps_energy_bounded_and_loops_closed() -> None:
+    r = example("long_run").run(minutes=10.0)
+    assert np.isfinite(r["energy_j"]).all()
+    assert r["max_energy_j"] < 0.01  # the pokes put in millijoules, never more
+    assert r["final_kinetic_j"] < 1e-6  # at rest after the quiet 20 s
+    assert r["worst_gap_m"] < 0.1e-3
+    assert np.degrees(r["worst_angle_rad"]) < 0.5
+
+
+def test_same_inputs_give_bit_identical_runs() -> None:
+    def once() -> tuple[np.ndarray, np.ndarray]:
+        sim = origami.Simulation(origami.load_pattern("sheet16"))
+        f = sim.add_fingertip([0.035, 0.035, 0.01], 0.004)
+        for i in range(40):
+            sim.move_fingertip(f, [0.035, 0.035, 0.01 - 0.0005 * i])
+            sim.step(1)
+        return sim.hinge_angles(), sim.tile_poses()
+
+    (a1, p1), (a2, p2) = once(), once()
+    assert a1.tobytes() == a2.tobytes() and p1.tobytes() == p2.tobytes()
+
+
+def test_run_returns_the_trajectory_of_step() -> None:
+    pat = origami.load_pattern("sheet16")
+    a, b = origami.Simulation(pat), origami.Simulation(pat)
+    times, angles = a.run(20)
+    assert times.shape == (20,) and angles.shape == (20, pat.n_hinges)
+    b.step(20)
+    assert angles[-1].tobytes() == b.hinge_angles().tobytes()
+    np.testing.assert_allclose(times, np.arange(1, 21) / 30)
+
+
+def test_fingertip_contacts_report_the_pushed_tile() -> None:
+    pat = origami.load_pattern("sheet16")
+    sim = origami.Simulation(pat, gravity=[0, 0, 0])
+    centre = pat.vertices[pat.faces[8]].mean(axis=0)
+    f = sim.add_fingertip(centre - [0, 0, 0.006], 0.004)
+    sim.move_fingertip(f, centre + np.array([0, 0, 0.001]))
+    sim.step(2)
+    c = sim.fingertip_contacts(f)
+    assert 8 in c["tile"].tolist()
+    assert c["force"].shape == (len(c["tile"]), 3) and (c["force"][:, 2] > 0).any()
+
+
+def test_energy_is_reported_and_never_grows_in_a_passive_world() -> None:
+    pat = origami.load_pattern("dual_tetra")
+    start = np.zeros(pat.n_hinges)
+    start[6] = 0.5
+    sim = origami.Simulation(pat, initial_angles=start, gravity=[0, 0, 0])
+    e0 = sim.energy()
+    assert set(e0) == {"kinetic", "gravity", "spring", "total"}
+    assert e0["kinetic"] == 0.0 and e0["spring"] == pytest.approx(0.5 * 1e-4 * 0.25)  # hinge 6: k = 1e-4
+    totals = []
+    for _ in range(60):
+        sim.step(1)
+        totals.append(sim.energy()["total"])
+    # Hinge damping and drag only take energy out; nothing puts it in.
+    assert max(totals) <= e0["total"] * (1 + 1e-6)
+    assert np.all(np.diff(totals) <= 1e-12)
+    assert sim.energy()["kinetic"] > 0.0
+
+
+def test_divergence_raises_and_poisons_the_world() -> None:
+    sim = origami.Simulation(origami.load_pattern("sheet16"), gravity=[0, 0, -1e6])
+    with pytest.raises(origami.PhysicsError, match=r"diverged at t = .* tile \d+"):
+        sim.step(5)
+    with pytest.raises(RuntimeError, match="diverged earlier"):
+        sim.step(1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"substeps": 0}, "substeps"),
+        ({"frame_dt_s": -1.0}, "frame_dt_s"),
+        ({"anchors": [99]}, "tile 99"),
+        ({"joint_mode": "spaghetti"}, "joint_mode"),
+        ({"gravity": [0, 0]}, "gravity has 2 values"),
+        ({"initial_angles": [0.0]}, "initial_angles has 1 values, expected 3"),
+        ({"initial_angles": [0.0, np.nan, 0.0]}, "initial angle of hinge 1"),
+    ],
+)
+def test_bad_settings_name_what_is_wrong(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        origami.Simulation(origami.load_pattern("tetra4"), **kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_commands_name_what_is_wrong() -> None:
+    pat = origami.load_pattern("dual_tetra")
+    sim = origami.Simulation(pat)
+    with pytest.raises(ValueError, match="expected 7"):
+        sim.set_hinge_targets([0.0])
+    with pytest.raises(ValueError, match="hinge 6"):
+        sim.set_hinge_targets([np.nan] * 6 + [0.1])  # hinge 6 is a passive spring
+    with pytest.raises(ValueError, match="fingertip 3 does not exist"):
+        sim.move_fingertip(3, [0, 0, 0])
+    with pytest.raises(ValueError, match="radius"):
+        sim.add_fingertip([0, 0, 0], -1.0)
+
+
+def test_joint_modes_agree_on_a_quiet_fold() -> None:
+    pat = origami.load_pattern("tetra4")
+    final = []
+    for mode in ("multibody", "impulse"):
+        sim = origami.Simulation(pat, joint_mode=mode, initial_angles=np.zeros(3))
+        assert sim.joint_mode == mode
+        sim.set_hinge_targets(pat.hinge_fold_angles)
+        sim.step(90)
+        final.append(sim.hinge_angles())
+    np.testing.assert_allclose(final[0], final[1], atol=np.radians(1.0))
+    assert origami.Simulation(pat).joint_mode == "multibody"
+
+
+def test_meeting_gaps_are_zero_for_the_ideal_state() -> None:
+    pat = origami.load_pattern("tetra4")
+    sim = origami.Simulation(pat, gravity=[0, 0, 0], tile_contacts=False)
+    assert len(meeting_pairs(pat)) == 3
+    assert meeting_gaps(sim, pat).max() < 1e-9

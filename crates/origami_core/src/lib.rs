@@ -7,6 +7,8 @@
 //!   (`fold`, `tile_poses`), the inverse (`fold_angles`) and the loop-closure residual.
 //! - [`filter`]: streaming per-channel filters of sensor frames ([`filter::MovingAverage`],
 //!   [`filter::OnePole`], [`filter::Median`]).
+//! - [`segment`]: [`segment::Segmenter`], the streaming demonstration segmenter (trigger, error band,
+//!   settling time) that turns a folding demonstration into folding steps.
 //! - [`math`]: the small geometry vocabulary both share.
 //!
 //! Units are SI (metres, radians). A fold angle is 0 when flat, positive for a valley, negative for a
@@ -32,3 +34,4 @@ pub mod filter;
 pub mod kinematics;
 pub mod math;
 pub mod pattern;
+pub mod segment;

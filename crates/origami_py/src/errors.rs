@@ -3,6 +3,7 @@
 use origami_core::filter::FilterError as CoreFilterError;
 use origami_core::kinematics::KinematicsError as CoreKinematicsError;
 use origami_core::pattern::PatternError as CorePatternError;
+use origami_core::segment::SegmentError as CoreSegmentError;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
@@ -30,6 +31,12 @@ create_exception!(
     FilterError,
     OrigamiError,
     "A filter cannot be built with these parameters, or was given a NaN or infinite sample. `parameter` names the bad constructor argument; `channel` and `frame` the bad sample (each None when it does not apply)."
+);
+create_exception!(
+    origami,
+    SegmentError,
+    OrigamiError,
+    "The segmenter was given bad settings or bad input. `setting` names the bad setting; `sample` (the row, or the stream index for `push`) and `hinge` the bad input (each None when it does not apply)."
 );
 create_exception!(
     origami,
@@ -94,12 +101,35 @@ impl ToPyErr for CoreFilterError {
     }
 }
 
+impl ToPyErr for CoreSegmentError {
+    fn to_py(self) -> PyErr {
+        let (setting, sample, hinge) = match &self {
+            CoreSegmentError::InvalidSetting { setting, .. } => (Some(*setting), None, None),
+            CoreSegmentError::UnknownPreset { .. } => (Some("preset"), None, None),
+            CoreSegmentError::Length { .. } => (None, None, None),
+            CoreSegmentError::TimeNotFinite { sample, .. }
+            | CoreSegmentError::TimeBackwards { sample, .. } => (None, Some(*sample), None),
+            CoreSegmentError::AngleInfinite { sample, hinge, .. } => (None, Some(*sample), Some(*hinge)),
+        };
+        let err = SegmentError::new_err(self.to_string());
+        Python::attach(|py| {
+            let value = err.value(py);
+            // Attributes are a convenience: failing to set them must not hide the error itself.
+            let _ = value.setattr("setting", setting);
+            let _ = value.setattr("sample", sample);
+            let _ = value.setattr("hinge", hinge);
+        });
+        err
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("OrigamiError", py.get_type::<OrigamiError>())?;
     m.add("PatternError", py.get_type::<PatternError>())?;
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
     m.add("FilterError", py.get_type::<FilterError>())?;
+    m.add("SegmentError", py.get_type::<SegmentError>())?;
     m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
     m.add("PatternWarning", py.get_type::<PatternWarning>())?;
     Ok(())

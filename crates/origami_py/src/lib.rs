@@ -5,6 +5,7 @@ mod filter;
 mod json;
 mod kinematics;
 mod pattern;
+mod segment;
 mod utils;
 
 use pyo3::prelude::*;
@@ -18,5 +19,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     pattern::register(m)?;
     kinematics::register(m)?;
     filter::register(m)?;
+    segment::register(m)?;
     Ok(())
 }

@@ -111,16 +111,26 @@ impl ToPyErr for CoreSegmentError {
             | CoreSegmentError::TimeBackwards { sample, .. } => (None, Some(*sample), None),
             CoreSegmentError::AngleInfinite { sample, hinge, .. } => (None, Some(*sample), Some(*hinge)),
         };
-        let err = SegmentError::new_err(self.to_string());
-        Python::attach(|py| {
-            let value = err.value(py);
-            // Attributes are a convenience: failing to set them must not hide the error itself.
-            let _ = value.setattr("setting", setting);
-            let _ = value.setattr("sample", sample);
-            let _ = value.setattr("hinge", hinge);
-        });
-        err
+        segment_error(self.to_string(), setting, sample, hinge)
     }
+}
+
+/// A `SegmentError` with its `setting`, `sample` and `hinge` attributes (None where they do not apply).
+pub fn segment_error(
+    message: String,
+    setting: Option<&str>,
+    sample: Option<usize>,
+    hinge: Option<usize>,
+) -> PyErr {
+    let err = SegmentError::new_err(message);
+    Python::attach(|py| {
+        let value = err.value(py);
+        // Attributes are a convenience: failing to set them must not hide the error itself.
+        let _ = value.setattr("setting", setting);
+        let _ = value.setattr("sample", sample);
+        let _ = value.setattr("hinge", hinge);
+    });
+    err
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

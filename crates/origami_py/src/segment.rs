@@ -13,7 +13,7 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{SegmentError, ToPyErr};
+use crate::errors::{segment_error, ToPyErr};
 use crate::utils::{f64_array, without_gil};
 
 /// The settings: each given value overrides the preset's (`preset=None` needs all three).
@@ -29,9 +29,12 @@ fn settings(
     };
     let pick = |given: Option<f64>, from: Option<f64>, name: &str| {
         given.or(from).ok_or_else(|| {
-            SegmentError::new_err(format!(
-                "{name} is not set: give {name}=..., or a preset (preset='expert' or 'novice')"
-            ))
+            segment_error(
+                format!("{name} is not set: give {name}=..., or a preset (preset='expert' or 'novice')"),
+                Some(name),
+                None,
+                None,
+            )
         })
     };
     SegmentSettings::new(
@@ -52,6 +55,10 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
+fn shape_error(message: String) -> PyErr {
+    segment_error(message, None, None, None)
+}
+
 /// `times` (T,) and `angles` (T, H) as float64 views, checked against each other (and `n_hinges`).
 fn inputs<'py>(
     times: &Bound<'py, PyAny>,
@@ -65,7 +72,7 @@ fn inputs<'py>(
         ([n], [m, h]) if n == m && n_hinges.is_none_or(|want| want == *h) && *h > 0 => *h,
         _ => {
             let want = n_hinges.map_or("H".to_string(), |h| h.to_string());
-            return Err(SegmentError::new_err(format!(
+            return Err(shape_error(format!(
                 "times has shape {}, angles {}; expected (T,) and (T, {want}): one row of hinge angles per time",
                 shape_text(&ts),
                 shape_text(&ash)
@@ -80,7 +87,7 @@ fn slices<'a>(
     t: &'a PyReadonlyArrayDyn<'_, f64>,
     a: &'a PyReadonlyArrayDyn<'_, f64>,
 ) -> PyResult<(&'a [f64], &'a [f64])> {
-    let err = |e: numpy::AsSliceError| SegmentError::new_err(e.to_string());
+    let err = |e: numpy::AsSliceError| shape_error(e.to_string());
     Ok((t.as_slice().map_err(err)?, a.as_slice().map_err(err)?))
 }
 
@@ -405,13 +412,13 @@ impl Segmenter {
     fn push<'py>(&self, py: Python<'py>, t: f64, angles: &Bound<'py, PyAny>) -> PyResult<Option<Py<Step>>> {
         let a = f64_array(angles, "angles")?;
         if a.shape() != [self.n_hinges] {
-            return Err(SegmentError::new_err(format!(
+            return Err(shape_error(format!(
                 "angles has shape {}; expected ({},): one angle per hinge",
                 shape_text(a.shape()),
                 self.n_hinges
             )));
         }
-        let row = a.as_slice().map_err(|e| SegmentError::new_err(e.to_string()))?;
+        let row = a.as_slice().map_err(|e| shape_error(e.to_string()))?;
         let step = self.with(py, |s| s.push(t, row))?.map_err(ToPyErr::to_py)?;
         step.map(|inner| Py::new(py, Step { inner })).transpose()
     }

@@ -148,22 +148,28 @@ pub struct Preset {
     pub description: &'static str,
 }
 
-/// The shipped presets. The tolerances are what the test suite's generated demonstrations check; a
-/// demonstration within them is segmented exactly.
+/// The shipped presets. Their tolerances are what the test suite checks on generated human-like
+/// demonstrations (`origami.demonstration`, at 30 Hz to 1 kHz, irregular times, 2 % dropped readings):
+/// a demonstration within them is segmented exactly, every step found with the right hinges.
 ///
 /// - `expert`: trigger 5 deg, band +-1.5 deg, settle 0.5 s. For a practised user in the virtual
-///   environment (little noise). Tolerates sensor noise up to 0.25 deg standard deviation plus tremor up to
-///   0.4 deg amplitude; drift below 5 deg; noise spikes of any size. Needs moves of at least 10 deg, faster
-///   than 6 deg/s on average, and pauses of at least 0.5 s once the overshoot has died down.
+///   environment. Tolerates sensor noise up to 0.25 deg standard deviation plus tremor up to 0.4 deg
+///   amplitude, drift up to 1 deg/min, and isolated noise spikes of any size (a couple per minute).
+///   Needs moves of at least 10 deg taking at most 1.5 s, pauses of at least 1 s between them and at rest
+///   before the first. Set points come out within about 1 deg.
 /// - `novice`: trigger 10 deg, band +-4 deg, settle 1.5 s. For a beginner (shaky, hesitant hands), or the
 ///   physical sheet's filtered sensors. Tolerates noise up to 0.6 deg standard deviation plus tremor up to
-///   1.5 deg amplitude; drift below 10 deg. Needs moves of at least 20 deg, faster than 5.3 deg/s, and
-///   pauses of at least 1.5 s.
+///   1.5 deg amplitude, and drift up to 2 deg/min. Needs moves of at least 20 deg taking at most 3 s, and
+///   pauses of at least 3 s. Set points come out within about 2 deg: the wide band lets a window start
+///   while the overshoot is still dying down.
 ///
-/// Noise and tremor must fit in the band: a window of Gaussian noise of standard deviation `s` spans about
-/// `7 s` at 1 kHz, tremor of amplitude `A` spans `2 A`, and together they must stay under `2 band`, so
-/// `band >= 3.5 s + A` with a margin. The trigger sits well above the band, so a still hinge never
-/// reaches it; moves need twice the trigger so a set point is never near the moved/unmoved threshold.
+/// Why these numbers: noise and tremor must fit in the band. A window of Gaussian noise of standard
+/// deviation `s` spans about `7 s` at 1 kHz and tremor of amplitude `A` spans `2 A`; together they must
+/// stay under `2 band`, so `band >= 3.5 s + A`, with a margin. The trigger sits far above the band, so a
+/// still hinge never reaches it, and moves need twice the trigger, so no set point lies near the
+/// moved/unmoved threshold. A move must average more than `2 band / settle_s` (6 and 5.3 deg/s) or part
+/// of it looks still. The pauses are twice `settle_s`, so a spike that restarts a window does not cut the
+/// pause short.
 pub const PRESETS: [Preset; 2] = [
     Preset {
         name: "novice",
@@ -173,7 +179,7 @@ pub const PRESETS: [Preset; 2] = [
             settle_s: 1.5,
         },
         description: "beginners or the physical sheet's sensors: noise <= 0.6 deg std + tremor <= 1.5 deg, \
-                      moves >= 20 deg, pauses >= 1.5 s",
+                      moves >= 20 deg within 3 s, pauses >= 3 s",
     },
     Preset {
         name: "expert",
@@ -184,7 +190,7 @@ pub const PRESETS: [Preset; 2] = [
         },
         description:
             "practised users in the virtual environment: noise <= 0.25 deg std + tremor <= 0.4 deg, \
-                      moves >= 10 deg, pauses >= 0.5 s",
+                      moves >= 10 deg within 1.5 s, pauses >= 1 s",
     },
 ];
 

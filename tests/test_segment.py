@@ -8,6 +8,7 @@ numbers hinges from 1 and the project from 0, so the paper's "hinge 3" is hinge 
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from pathlib import Path
@@ -19,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import origami
-from origami import OrigamiError, SegmentError, Segmenter, Step
+from origami import OrigamiError, Segmenter, SegmentError, Step
 from origami.demonstration import (
     TETRAHEDRON_CLOSED_RAD,
     TETRAHEDRON_SCENARIO,
@@ -219,7 +220,7 @@ def test_streaming_equals_batch_in_any_split(seed: int, n_hinges: int, cuts: lis
     seg = Segmenter(n_hinges, **kw)
     pieces: list[Step] = []
     edges = [0, *sorted(cuts), n]
-    for a, b in zip(edges, edges[1:], strict=False):
+    for a, b in itertools.pairwise(edges):
         pieces += seg.push_batch(times[a:b], angles[a:b])
     assert pieces == batch
     assert seg.samples == n
@@ -237,7 +238,9 @@ def test_steps_satisfy_their_definition(seed: int, n_hinges: int) -> None:
     trigger, band, settle = 0.1, 0.02, 0.25
     steps = origami.segment(times, angles, trigger=trigger, band=band, settle=settle)
     previous = Segmenter(n_hinges, trigger=trigger, band=band, settle=settle)
-    previous.push_batch(times[: steps[0].i_start] if steps else times, angles[: steps[0].i_start] if steps else angles)
+    previous.push_batch(
+        times[: steps[0].i_start] if steps else times, angles[: steps[0].i_start] if steps else angles
+    )
     set_point = previous.set_point
     last_end = -1
     for s in steps:
@@ -317,7 +320,9 @@ def test_presets_and_overrides() -> None:
 def test_presets_are_documented() -> None:
     text = DOC.read_text(encoding="utf-8")
     for name, p in origami.SEGMENT_PRESETS.items():
-        row = re.search(rf"^\| `{name}` \| ([\d.]+) deg \| \+-([\d.]+) deg \| ([\d.]+) s \|", text, flags=re.M)
+        row = re.search(
+            rf"^\| `{name}` \| ([\d.]+) deg \| \+-([\d.]+) deg \| ([\d.]+) s \|", text, flags=re.M
+        )
         assert row, f"{DOC} has no table row for the {name} preset"
         trigger, band, settle = map(float, row.groups())
         assert (math.radians(trigger), math.radians(band), settle) == pytest.approx(
@@ -352,7 +357,9 @@ def test_bad_input_is_a_segment_error_naming_the_sample() -> None:
 
     bad_t = times.copy()
     bad_t[7] = 0.3
-    with pytest.raises(SegmentError, match=r"sample 7: time 0.3 s is earlier than the previous sample's 0.6") as e:
+    with pytest.raises(
+        SegmentError, match=r"sample 7: time 0.3 s is earlier than the previous sample's 0.6"
+    ) as e:
         origami.segment(bad_t, angles)
     assert (e.value.sample, e.value.hinge, e.value.setting) == (7, None, None)
     bad_t[7] = np.nan
@@ -363,7 +370,9 @@ def test_bad_input_is_a_segment_error_naming_the_sample() -> None:
     with pytest.raises(SegmentError, match=r"sample 4, hinge 1: angle -inf is infinite") as e:
         origami.segment(times, bad_a)
     assert (e.value.sample, e.value.hinge) == (4, 1)
-    with pytest.raises(SegmentError, match=r"times has shape \(10,\), angles \(9, 2\); expected \(T,\) and \(T, H\)"):
+    with pytest.raises(
+        SegmentError, match=r"times has shape \(10,\), angles \(9, 2\); expected \(T,\) and \(T, H\)"
+    ):
         origami.segment(times, angles[:9])
     with pytest.raises(SegmentError, match=r"angles \(10,\)"):
         origami.segment(times, angles[:, 0])
@@ -384,9 +393,9 @@ def test_bad_input_is_a_segment_error_naming_the_sample() -> None:
     with pytest.raises(SegmentError, match=r"angles has shape \(3,\); expected \(2,\)"):
         seg.push(0.5, [0.0, 0.0, 0.0])
     # A rejected batch leaves the state alone: the stream continues as if it had not been offered.
-    with pytest.raises(SegmentError, match="sample 1: time 0.1 s is earlier"):
+    with pytest.raises(SegmentError, match=r"sample 1: time 0.1 s is earlier"):
         seg.push_batch(np.array([0.5, 0.1]), np.zeros((2, 2)))
-    with pytest.raises(SegmentError, match="sample 5: time 0.2 s is earlier than the previous sample's 0.4"):
+    with pytest.raises(SegmentError, match=r"sample 5: time 0.2 s is earlier than the previous sample's 0.4"):
         seg.push(0.2, [0.0, 0.0])
     assert seg.samples == 5
     seg.push_batch(times[5:], angles[5:])

@@ -11,6 +11,7 @@ Units are SI and angles radians. A fold angle is 0 when flat, positive for a val
 """
 
 from origami._core import (
+    SEGMENT_PRESETS,
     FilterError,
     Kinematics,
     KinematicsError,
@@ -22,9 +23,8 @@ from origami._core import (
     Pattern,
     PatternError,
     PatternWarning,
-    SEGMENT_PRESETS,
-    SegmentError,
     Segmenter,
+    SegmentError,
     Step,
     __version__,
     get_num_threads,
@@ -32,8 +32,10 @@ from origami._core import (
     set_num_threads,
 )
 from origami.io import bundled_patterns, load_pattern, pattern_path, save_fold, write_obj
+from origami.program import Program, ProgramError, ProgramStep
 
 __all__ = [
+    "SEGMENT_PRESETS",
     "FilterError",
     "Kinematics",
     "KinematicsError",
@@ -45,7 +47,9 @@ __all__ = [
     "Pattern",
     "PatternError",
     "PatternWarning",
-    "SEGMENT_PRESETS",
+    "Program",
+    "ProgramError",
+    "ProgramStep",
     "SegmentError",
     "Segmenter",
     "Step",

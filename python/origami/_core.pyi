@@ -258,6 +258,7 @@ def segment(
     settle: float | None = None,
     preset: str | None = "expert",
 ) -> list[Step]: ...
+
 @final
 class Segmenter:
     def __new__(

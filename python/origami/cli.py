@@ -1,4 +1,5 @@
-"""The ``origami`` command line: ``origami fold`` and ``origami info``."""
+"""The ``origami`` command line: ``origami fold``, ``info``, sensing (``calibrate``, ``sim-device``,
+``reconstruct``, ``export-recording``) and teaching by demonstration (``segment``, ``program ...``)."""
 
 from __future__ import annotations
 
@@ -6,10 +7,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from origami._core import Kinematics, OrigamiError, Pattern
+from origami._core import SEGMENT_PRESETS, Kinematics, OrigamiError, Pattern, Segmenter
 from origami.io import bundled_patterns, load_pattern, save_fold, write_obj
 
 __all__ = ["folded_fold", "main"]
@@ -229,6 +231,266 @@ def _cmd_export_recording(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pattern_for(name: str | None, fallback: str, what: str) -> tuple[Pattern, str]:
+    """The pattern given on the command line, else the one a recording or program names."""
+    chosen = name or fallback
+    try:
+        return load_pattern(chosen), chosen
+    except FileNotFoundError as e:
+        if name:
+            raise
+        raise OrigamiError(f"cannot load the pattern {what} names ({e}); pass --pattern") from None
+
+
+def _segment_settings(args: argparse.Namespace) -> dict[str, Any]:
+    given = {
+        "trigger": None if args.trigger_deg is None else np.radians(args.trigger_deg),
+        "band": None if args.band_deg is None else np.radians(args.band_deg),
+        "settle": args.settle_s,
+    }
+    return {**given, "preset": args.preset}
+
+
+def _cmd_segment(args: argparse.Namespace) -> int:
+    from origami.program import Program
+    from origami.recording import read_recording
+
+    rec = read_recording(args.recording)
+    if rec.truncated:
+        print(f"note      the last line ({rec.truncated_line}) was cut off and is skipped")
+    pat, pattern_name = _pattern_for(args.pattern, rec.pattern_name, f"the recording ({rec.pattern_name!r})")
+    h = rec.angles_rad.shape[1]
+    if h != pat.n_hinges:
+        raise OrigamiError(f"the recording has {h} hinges, the pattern {pattern_name!r} has {pat.n_hinges}")
+    settings = _segment_settings(args)
+    seg = Segmenter(h, **settings)
+    steps = seg.push_batch(rec.t_s, rec.angles_rad)
+    duration = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) else 0.0
+    program = Program.from_steps(
+        steps,
+        pat,
+        pattern_name=pattern_name,
+        **settings,
+        start_rad=seg.initial,
+        tolerance_deg=args.tolerance_deg,
+        timeout_s=args.timeout_s,
+        source={"recording": str(args.recording), "samples": len(rec), "duration_s": round(duration, 3)},
+    )
+    program.validate(pat)
+    print(f"recording {args.recording}: {len(rec)} samples over {duration:.2f} s, {h} hinges")
+    if seg.phase != "stable":
+        print(f"note      the recording ends in the {seg.phase} phase: its last motion is not a step")
+    print(program.table())
+    print(f"wrote     {program.save(args.out)}")
+    if args.plot:
+        from origami.plot import plot_segmentation
+
+        plot_segmentation(
+            rec.t_s,
+            rec.angles_rad,
+            steps,
+            start=seg.initial,
+            title=f"{args.recording}: {len(steps)} step(s), {seg!r}",
+            path=args.plot,
+        )
+        print(f"wrote     {args.plot}")
+    return 0
+
+
+def _load_program(args: argparse.Namespace) -> Any:
+    from origami.program import Program
+
+    return Program.load(args.program)
+
+
+def _check_against_pattern(args: argparse.Namespace, program: Any, *, required: bool) -> str:
+    """Validates against --pattern, or the program's own pattern when it loads; says which."""
+    if getattr(args, "pattern", None) is None and not required:
+        try:
+            pat = load_pattern(program.pattern_name)
+        except (FileNotFoundError, OrigamiError):
+            program.check()
+            return f"checked (pattern {program.pattern_name!r} not found: limits not checked; pass --pattern)"
+        program.validate(pat)
+        return f"valid for {program.pattern_name!r}"
+    pat, name = _pattern_for(args.pattern, program.pattern_name, "the program")
+    program.validate(pat)
+    return f"valid for {name!r}"
+
+
+def _save_edit(args: argparse.Namespace, program: Any, what: str) -> int:
+    status = _check_against_pattern(args, program, required=False)
+    path = program.save(args.out or args.program)
+    print(f"{what}; {len(program.steps)} step(s), {status}")
+    print(f"wrote     {path}")
+    return 0
+
+
+def _cmd_program_show(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    print(program.table())
+    return 0
+
+
+def _cmd_program_validate(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    print(
+        f"{args.program}: {len(program.steps)} step(s), "
+        f"{_check_against_pattern(args, program, required=True)}"
+    )
+    return 0
+
+
+def _targets(values: Sequence[str]) -> list[float | None]:
+    out: list[float | None] = []
+    for v in values:
+        if v.lower() in ("null", "none", "-"):
+            out.append(None)
+            continue
+        try:
+            out.append(float(v))
+        except ValueError:
+            raise ValueError(f"--targets-deg: {v!r} is not a number or null") from None
+    return out
+
+
+def _cmd_program_insert(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    index = len(program.steps) if args.index == "end" else int(args.index)
+    step = program.insert(
+        index,
+        _targets(args.targets_deg),
+        tolerance_deg=args.tolerance_deg,
+        settle_s=args.settle_s,
+        timeout_s=args.timeout_s,
+    )
+    return _save_edit(args, program, f"inserted step {index} (moves hinge(s) {step.moved or 'none'})")
+
+
+def _cmd_program_delete(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    program.delete(args.index)
+    return _save_edit(args, program, f"deleted step {args.index}")
+
+
+def _cmd_program_move(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    program.move(args.index, args.to)
+    return _save_edit(args, program, f"moved step {args.index} to {args.to}")
+
+
+def _cmd_program_retime(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    if args.settle_s is None and args.timeout_s is None and args.tolerance_deg is None:
+        raise ValueError("nothing to change: give --settle-s, --timeout-s and/or --tolerance-deg")
+    index = None if args.index == "all" else int(args.index)
+    program.retime(index, settle_s=args.settle_s, timeout_s=args.timeout_s, tolerance_deg=args.tolerance_deg)
+    return _save_edit(args, program, f"retimed {'every step' if index is None else f'step {index}'}")
+
+
+def _cmd_program_export_fold(args: argparse.Namespace) -> int:
+    program = _load_program(args)
+    pat, name = _pattern_for(args.pattern, program.pattern_name, "the program")
+    fold = program.to_fold_diagrams(pat)
+    path = save_fold(args.out, fold)
+    print(f"wrote     {path} (FOLD diagrams of {name!r}: {len(fold['file_frames'])} frame(s), one per step)")
+    return 0
+
+
+def _program_parser(sub: Any) -> None:
+    prog = sub.add_parser(
+        "program",
+        help="show, edit, validate or export a folding program",
+        description="Folding programs (docs/segmenter.md). Steps and hinges are numbered from 0. Editing "
+        "commands rewrite the file (or write -o OUT) and validate the result against the pattern: --pattern, "
+        "or the program's own pattern name when it loads.",
+    )
+    psub = prog.add_subparsers(dest="program_command", required=True)
+
+    def program_arg(p: argparse.ArgumentParser, *, pattern_help: str | None = None, out: bool = True) -> None:
+        p.add_argument("program", help="program file (JSON, origami-program)")
+        p.add_argument(
+            "--pattern", help=pattern_help or "pattern to validate against (default: the program's own)"
+        )
+        if out:
+            p.add_argument("-o", "--out", help="write the result here instead of rewriting the program")
+
+    def timing(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--tolerance-deg", type=float, help="reached when every hinge is within this, deg")
+        p.add_argument("--settle-s", type=float, help="... for this long, s")
+        p.add_argument("--timeout-s", type=float, help="the sequencer gives up on the step after this, s")
+
+    show = psub.add_parser("show", help="print the steps as a table")
+    show.add_argument("program")
+    show.set_defaults(run=_cmd_program_show)
+
+    val = psub.add_parser("validate", help="check a program against its pattern (hinges, checksum, limits)")
+    program_arg(val, out=False)
+    val.set_defaults(run=_cmd_program_validate)
+
+    ins = psub.add_parser("insert", help="insert a step before step INDEX ('end' appends)")
+    program_arg(ins)
+    ins.add_argument("index", help="step index, or 'end'")
+    ins.add_argument(
+        "--targets-deg",
+        nargs="+",
+        required=True,
+        help="one target per hinge, deg; 'null' keeps a hinge as it is",
+    )
+    timing(ins)
+    ins.set_defaults(run=_cmd_program_insert)
+
+    dele = psub.add_parser("delete", help="delete step INDEX")
+    program_arg(dele)
+    dele.add_argument("index", type=int)
+    dele.set_defaults(run=_cmd_program_delete)
+
+    mv = psub.add_parser("move", help="move step INDEX so that it becomes step TO")
+    program_arg(mv)
+    mv.add_argument("index", type=int)
+    mv.add_argument("to", type=int)
+    mv.set_defaults(run=_cmd_program_move)
+
+    rt = psub.add_parser("retime", help="set the tolerance, settle time and/or timeout of step INDEX ('all')")
+    program_arg(rt)
+    rt.add_argument("index", help="step index, or 'all'")
+    timing(rt)
+    rt.set_defaults(run=_cmd_program_retime)
+
+    ex = psub.add_parser(
+        "export-fold", help="write the program as a FOLD 'diagrams' file, one frame per step"
+    )
+    program_arg(ex, pattern_help="the program's pattern (default: its own name)", out=False)
+    ex.add_argument("-o", "--out", required=True, help="output .fold file")
+    ex.set_defaults(run=_cmd_program_export_fold)
+
+
+def _segment_parser(sub: Any) -> None:
+    presets = ", ".join(
+        f"{name} (trigger {np.degrees(p['trigger']):g} deg, band +-{np.degrees(p['band']):g} deg, "
+        f"settle {p['settle']:g} s)"
+        for name, p in SEGMENT_PRESETS.items()
+    )
+    seg = sub.add_parser(
+        "segment",
+        help="turn a recorded demonstration into a folding program",
+        description="Segments a recording (origami-recording JSON Lines, from the sensors or the virtual "
+        "environment) into folding steps and writes them as a folding program (docs/segmenter.md). "
+        f"Presets: {presets}.",
+    )
+    seg.add_argument("recording", help="recording file (origami-recording JSON Lines)")
+    seg.add_argument("-o", "--out", required=True, help="program file to write (JSON)")
+    seg.add_argument("--pattern", help="the recorded pattern (default: the name in the recording's header)")
+    seg.add_argument("--preset", choices=sorted(SEGMENT_PRESETS), default="expert", help="(default expert)")
+    seg.add_argument("--trigger-deg", type=float, help="trigger angle, deg (overrides the preset)")
+    seg.add_argument("--band-deg", type=float, help="error band half-width, deg (overrides the preset)")
+    seg.add_argument("--settle-s", type=float, help="settling time, s (overrides the preset)")
+    seg.add_argument("--tolerance-deg", type=float, help="each step's tolerance, deg (default: the band)")
+    seg.add_argument("--timeout-s", type=float, default=30.0, help="each step's timeout, s (default 30)")
+    seg.add_argument("--plot", metavar="PNG", help="also draw the segmentation (paper Fig. 13 style)")
+    seg.set_defaults(run=_cmd_segment)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="origami", description="Robotic origami toolkit.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -302,6 +564,9 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("-o", "--out", required=True, help="output .fold file")
     export.add_argument("--nan", choices=["error", "previous", "zero"], default="error")
     export.set_defaults(run=_cmd_export_recording)
+
+    _segment_parser(sub)
+    _program_parser(sub)
     return parser
 
 

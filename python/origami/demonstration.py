@@ -220,7 +220,7 @@ def human_demonstration(
     drift = rng.uniform(-1.0, 1.0, h) * math.radians(drift_deg_per_min) / 60.0
     for j in range(h):
         col = np.full(n, start[j])
-        for hinge, t0, d, delta, os in (m for m in moves if m[0] == j):
+        for _, t0, d, delta, os in (m for m in moves if m[0] == j):
             i0, i1 = np.searchsorted(times, [t0, t0 + d])
             col[i0:i1] += delta * minimum_jerk((times[i0:i1] - t0) / d)
             increments[i1, j] += delta
@@ -232,8 +232,12 @@ def human_demonstration(
         col += drift[j] * times
         if tremor_deg:
             f = rng.uniform(8.0, 12.0)
-            envelope = 0.7 + 0.3 * np.sin(2.0 * math.pi * rng.uniform(0.05, 0.3) * times + rng.uniform(0, 6.3))
-            col += math.radians(tremor_deg) * envelope * np.sin(2.0 * math.pi * f * times + rng.uniform(0, 6.3))
+            envelope = 0.7 + 0.3 * np.sin(
+                2.0 * math.pi * rng.uniform(0.05, 0.3) * times + rng.uniform(0, 6.3)
+            )
+            col += (
+                math.radians(tremor_deg) * envelope * np.sin(2.0 * math.pi * f * times + rng.uniform(0, 6.3))
+            )
         if noise_deg:
             col += rng.normal(0.0, math.radians(noise_deg), n)
         if spikes_per_min:

@@ -69,9 +69,11 @@ def assert_recovered(steps: list[Step], demo: Demonstration, set_point_deg: floa
     for s, d in zip(steps, demo.steps, strict=True):
         err = np.degrees(np.abs(s.targets - d.targets_rad)).max()
         assert err < set_point_deg, (s, d)
-        # The step is found after the move starts (a spike may start its transient early, but not
-        # before the previous step ends) and once the move is over.
-        assert s.t_end >= d.t_arrive_s
+    # Each step is found during its move's pause: after the move started and before the next one starts.
+    moves = [d.t_move_s for d in demo.steps[1:]] + [math.inf]
+    for s, d, t_next in zip(steps, demo.steps, moves, strict=True):
+        assert d.t_move_s < s.t_end < t_next
+        assert s.t_start < d.t_arrive_s
 
 
 def streamed(seg: Segmenter, times: np.ndarray, angles: np.ndarray) -> list[tuple[int, Step]]:

@@ -23,8 +23,8 @@ fn demonstration() -> (Vec<f64>, Vec<f64>) {
         (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
     };
     let deg = std::f64::consts::PI / 180.0;
-    let mut from = vec![0.0; HINGES];
-    let mut to = vec![0.0; HINGES];
+    let mut from = [0.0; HINGES];
+    let mut to = [0.0; HINGES];
     let mut times = Vec::with_capacity(n);
     let mut angles = Vec::with_capacity(n * HINGES);
     let period = (3.0 * RATE_HZ) as usize;

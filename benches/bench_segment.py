@@ -38,14 +38,22 @@ TARGET_S = 2.0
 SEED = 20261212
 
 
-def demonstration(seconds: float) -> origami.demonstration.Demonstration:
+def demonstration(seconds: float) -> tuple[np.ndarray, np.ndarray, list[tuple[int, ...]]]:
+    """Exactly ``seconds`` of demonstration: times (T,), angles (T, H) and the hinges of every step that is
+    complete (its pause included) before the end."""
     rng = np.random.default_rng(SEED)
-    n_steps = int(seconds / 3.4)  # a step takes ~3.4 s on average: a move, a pause, the hinges' stagger
+    n_steps = int(seconds / 3.0)  # a step takes ~3.4 s on average: more than enough, cut below
     scenario = random_scenario(rng, HINGES, n_steps, min_move_deg=10.0)
     demo = human_demonstration(
         scenario, HINGES, rate_hz=RATE_HZ, seed=rng, move_s=(0.3, 1.5), pause_s=(1.0, 3.0), lead_s=1.0
     )
-    return demo
+    n = int(seconds * RATE_HZ)
+    if len(demo.t_s) < n:
+        raise RuntimeError(f"the demonstration is {demo.t_s[-1]:.0f} s, shorter than {seconds:g} s")
+    t_end = demo.t_s[n - 1]
+    nexts = [d.t_move_s for d in demo.steps[1:]] + [np.inf]
+    truth = [d.hinges for d, t_next in zip(demo.steps, nexts, strict=True) if t_next <= t_end]
+    return demo.t_s[:n], demo.angles_rad[:n], truth
 
 
 class NumpySegmenter:
@@ -113,13 +121,12 @@ def main(argv: list[str] | None = None) -> int:
     started = datetime.datetime.now(datetime.timezone.utc)
 
     t0 = time.perf_counter()
-    demo = demonstration(seconds)
+    times, angles, truth = demonstration(seconds)
     gen_s = time.perf_counter() - t0
-    times, angles = demo.t_s, demo.angles_rad
     n = len(times)
     print(
         f"demonstration: {n:,} samples x {HINGES} hinges ({angles.nbytes / 1e6:.0f} MB), "
-        f"{len(demo.steps)} steps, generated in {gen_s:.1f} s"
+        f"{len(truth)} complete steps, generated in {gen_s:.1f} s"
     )
 
     runs = []
@@ -128,16 +135,9 @@ def main(argv: list[str] | None = None) -> int:
         steps = origami.segment(times, angles, preset="expert")
         runs.append(time.perf_counter() - t0)
     found = [tuple(s.moved_hinges) for s in steps]
-    truth = [d.hinges for d in demo.steps]
-    exact = found == truth
-    worst = max(
-        float(np.degrees(np.abs(s.targets - d.targets_rad)).max())
-        for s, d in zip(steps, demo.steps, strict=False)
-    )
-    print(
-        f"steps found: {len(steps)} of {len(truth)}, {'all' if exact else 'NOT all'} with the right hinges; "
-        f"worst set point error {worst:.2f} deg"
-    )
+    # The step cut by the end of the hour may or may not be found.
+    exact = found[: len(truth)] == truth and len(found) - len(truth) in (0, 1)
+    print(f"steps found: {len(steps)}; the {len(truth)} complete ones: {'all' if exact else 'NOT all'} exact")
 
     m = int(slice_s * RATE_HZ)
     seg = origami.Segmenter(HINGES)
@@ -202,7 +202,6 @@ def main(argv: list[str] | None = None) -> int:
                     "steps": len(steps),
                     "truth_steps": len(truth),
                     "exact": exact,
-                    "worst_set_point_deg": worst,
                 },
                 indent=1,
             )

@@ -30,3 +30,4 @@ bench-python:
 	$(PY) benches/bench_kinematics.py
 	$(PY) benches/bench_filter.py
 	$(PY) benches/bench_reconstruct.py
+	$(PY) benches/bench_segment.py

@@ -48,9 +48,12 @@ What to expect. The scenario is stiff for an explicit-spring, soft-constraint en
 0.25 g with about 1e-8 kg m^2 about its hinge, so a 0.01 N m/rad spring with 1e-4 N m s/rad damping swings a
 hinge at up to about 150 rad/s (the damping-limited speed at a 90 deg error), tens of degrees per 1/240 s
 substep. At the default build (8 substeps) the connects cannot follow: sheet16 and the Miura sheets tear
-their loops open (tens of mm of drift) and MuJoCo reports bad accelerations and resets the state
-(``unstable`` in the results). They hold with 32 substeps and the connects' ``solref`` time constant at 2
-timesteps. `equal_drift` finds such settings.
+their loops open (tens to hundreds of mm of drift) and MuJoCo resets the state after bad accelerations
+(``unstable`` in the results), again and again during the fold. Measured on a shared 2-vCPU machine
+(December 2026, mujoco 4.0.1), the cheapest settings with drift below 1 mm: sheet16 32 (with contacts) or
+64 (without) substeps with the connects' ``solref`` time constant at 2 timesteps; miura_16x16 64 (without)
+or 128 (with) substeps; miura_32x32 64 substeps without contacts (with contacts, 64 gives 1.5 mm).
+`equal_drift` finds such settings.
 
 Equal error (`equal_drift`): the issue asks for both engines held to the same loop-closure error. MuJoCo's
 loops are soft constraints, so their drift is set by the constraint softness (solref/solimp) and the
@@ -70,6 +73,8 @@ import platform
 import sys
 import time
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import mujoco
@@ -466,6 +471,22 @@ def closure_error_mm(peer: Peer, data: mujoco.MjData) -> float:
 # ----------------------------------------------------------------------------------------------------------
 
 
+@contextmanager
+def _captured_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warning messages in a list for the duration, instead of stderr and MUJOCO_LOG.TXT.
+
+    MuJoCo's default handler appends every warning to ``MUJOCO_LOG.TXT`` in the working directory, which would
+    litter the repository; the previous handler is restored on exit.
+    """
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def _warnings(data: mujoco.MjData) -> dict[str, int]:
     out = {}
     for w in range(mujoco.mjtWarning.mjNWARNING):
@@ -501,6 +522,8 @@ def run_fold_release(
     ``drift_mm_release`` (the same over each phase), ``drift_mm_final``, ``closure_mm_final`` (hinge-midpoint
     closure residual at the final angles), ``n_frames``, ``substeps``, ``warnings`` (mjWARN name -> count),
     ``n_warnings`` (MuJoCo clears its counters when it resets the state, so these are lower bounds),
+    ``warning_messages`` (the first 20 texts; MuJoCo's handler is replaced during the run, so nothing goes
+    to stderr or ``MUJOCO_LOG.TXT``),
     ``n_resets`` (frames in which MuJoCo reset the state, seen as the clock going back) and
     ``first_reset_s`` (end of the first such frame, or None), ``build_s``, ``ncon_mean`` / ``ncon_max``
     (active contacts per frame), ``nefc_mean``, ``final_angle_max_rad`` (largest |fold angle| at the end:
@@ -532,7 +555,7 @@ def run_fold_release(
     step, perf = mujoco.mj_step, time.perf_counter
     wall = 0.0
     resets, first_reset = 0, -1.0
-    try:
+    with _captured_warnings() as messages:
         for frame in range(n_frames):
             if frame == 0 or scale[frame] != scale[frame - 1]:
                 model.qpos_spring[spring_adr] = scale[frame] * q_tree
@@ -550,8 +573,7 @@ def run_fold_release(
             drift[frame] = float(d.max()) if d.size else 0.0
             ncon[frame] = data.ncon
             nefc[frame] = data.nefc
-    finally:
-        model.qpos_spring[:] = 0.0
+    model.qpos_spring[:] = 0.0
     sim_s = n_frames * FRAME_S
     warns = _warnings(data)
     final_d = peer.drift_m(data)
@@ -570,6 +592,7 @@ def run_fold_release(
         "substeps": substeps,
         "warnings": warns,
         "n_warnings": sum(warns.values()),
+        "warning_messages": messages[:20],
         "n_resets": resets,
         "first_reset_s": first_reset if resets else None,
         "unstable": resets > 0 or any(k in warns for k in UNSTABLE_WARNINGS),

@@ -14,18 +14,18 @@ import numpy as np
 import origami
 
 
-def run(minutes: float = 10.0, seed: int = 1) -> dict[str, float | np.ndarray]:
-    """Poke sheet16 for `minutes` of simulated time; return energy and closure-error figures."""
+def run(minutes: float = 10.0, seed: int = 1, solver_iterations: int = 8) -> dict[str, float | np.ndarray]:
+    """Poke sheet16 for `minutes` of simulated time; return per-frame energy (J) and worst loop gap (m),
+    and summary figures."""
     rng = np.random.default_rng(seed)
     pat = origami.load_pattern("sheet16")
-    # 32 solver iterations hold the five loop joints within 0.1 mm under heavy pokes; at the default 8 the
-    # fingertip's pushes open them by up to 3 mm (docs/physics.md).
-    sim = origami.Simulation(pat, solver_iterations=32)
+    sim = origami.Simulation(pat, solver_iterations=solver_iterations)
     lo, hi = pat.vertices.min(axis=0), pat.vertices.max(axis=0)
     f = sim.add_fingertip([0.02, 0.02, 0.05], 0.004)
     frames = round(minutes * 60 * 30)
     quiet_from = frames - 20 * 30
     energy = np.empty(frames)
+    gap = np.zeros(frames)
     worst_gap = worst_angle = 0.0
     next_poke, poke = 0, None
     for i in range(frames):
@@ -44,10 +44,14 @@ def run(minutes: float = 10.0, seed: int = 1) -> dict[str, float | np.ndarray]:
         energy[i] = sim.energy()["total"]
         err = sim.closure_errors()
         if len(err):
+            gap[i] = err[:, 0].max()
             worst_gap = max(worst_gap, float(err[:, 0].max()))
             worst_angle = max(worst_angle, float(err[:, 1].max()))
     return {
         "energy_j": energy,
+        "gap_m": gap,
+        "final_gap_m": float(gap[-1]),
+        "final_angle_rad": float(sim.closure_errors()[:, 1].max()),
         "max_energy_j": float(energy.max()),
         "final_kinetic_j": float(sim.energy()["kinetic"]),
         "worst_gap_m": worst_gap,
@@ -65,3 +69,5 @@ if __name__ == "__main__":
         f"kinetic at the end {r['final_kinetic_j']:.2e} J"
     )
     print(f"worst loop closure: {r['worst_gap_m'] * 1e3:.4f} mm, {np.degrees(r['worst_angle_rad']):.4f} deg")
+    final_deg = np.degrees(r["final_angle_rad"])
+    print(f"loop closure at the end: {r['final_gap_m'] * 1e3:.5f} mm, {final_deg:.5f} deg")

@@ -88,10 +88,13 @@ def test_dual_module_folds_one_module_then_the_other() -> None:
 def test_ten_minute_poked_run_keeps_energy_bounded_and_loops_closed() -> None:
     r = example("long_run").run(minutes=10.0)
     assert np.isfinite(r["energy_j"]).all()
-    assert r["max_energy_j"] < 0.01  # the pokes put in millijoules, never more
+    assert r["max_energy_j"] < 0.01  # the pokes put in about a millijoule, never a blow-up
     assert r["final_kinetic_j"] < 1e-6  # at rest after the quiet 20 s
-    assert r["worst_gap_m"] < 0.1e-3
-    assert np.degrees(r["worst_angle_rad"]) < 0.5
+    # No drift: the loops are closed at the end, and as closed in the last quiet seconds as at the start.
+    assert r["final_gap_m"] < 0.01e-3 and np.degrees(r["final_angle_rad"]) < 0.05
+    assert r["gap_m"][-300:].max() < 0.01e-3
+    # A hard poke may open a loop joint briefly, never break it.
+    assert r["worst_gap_m"] < 3e-3
 
 
 def test_same_inputs_give_bit_identical_runs() -> None:

@@ -11,6 +11,7 @@ Units are SI and angles radians. A fold angle is 0 when flat, positive for a val
 """
 
 from origami._core import (
+    SEGMENT_PRESETS,
     FilterError,
     Kinematics,
     KinematicsError,
@@ -23,14 +24,20 @@ from origami._core import (
     PatternError,
     PatternWarning,
     PhysicsError,
+    Segmenter,
+    SegmentError,
     Simulation,
+    Step,
     __version__,
     get_num_threads,
+    segment,
     set_num_threads,
 )
 from origami.io import bundled_patterns, load_pattern, pattern_path, save_fold, write_obj
+from origami.program import Program, ProgramError, ProgramStep
 
 __all__ = [
+    "SEGMENT_PRESETS",
     "FilterError",
     "Kinematics",
     "KinematicsError",
@@ -43,13 +50,20 @@ __all__ = [
     "PatternError",
     "PatternWarning",
     "PhysicsError",
+    "Program",
+    "ProgramError",
+    "ProgramStep",
+    "SegmentError",
+    "Segmenter",
     "Simulation",
+    "Step",
     "__version__",
     "bundled_patterns",
     "get_num_threads",
     "load_pattern",
     "pattern_path",
     "save_fold",
+    "segment",
     "set_num_threads",
     "write_obj",
 ]

@@ -4,6 +4,7 @@ use origami_core::filter::FilterError as CoreFilterError;
 use origami_core::kinematics::KinematicsError as CoreKinematicsError;
 use origami_core::pattern::PatternError as CorePatternError;
 use origami_core::physics::PhysicsError as CorePhysicsError;
+use origami_core::segment::SegmentError as CoreSegmentError;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
@@ -37,6 +38,12 @@ create_exception!(
     PhysicsError,
     OrigamiError,
     "A simulation diverged (NaN or blow-up; the message names the time and tile), or a pattern's tiles cannot be made into colliders."
+);
+create_exception!(
+    origami,
+    SegmentError,
+    OrigamiError,
+    "The segmenter was given bad settings or bad input. `setting` names the bad setting; `sample` (the row, or the stream index for `push`) and `hinge` the bad input (each None when it does not apply)."
 );
 create_exception!(
     origami,
@@ -117,6 +124,38 @@ impl ToPyErr for CorePhysicsError {
     }
 }
 
+impl ToPyErr for CoreSegmentError {
+    fn to_py(self) -> PyErr {
+        let (setting, sample, hinge) = match &self {
+            CoreSegmentError::InvalidSetting { setting, .. } => (Some(*setting), None, None),
+            CoreSegmentError::UnknownPreset { .. } => (Some("preset"), None, None),
+            CoreSegmentError::Length { .. } => (None, None, None),
+            CoreSegmentError::TimeNotFinite { sample, .. }
+            | CoreSegmentError::TimeBackwards { sample, .. } => (None, Some(*sample), None),
+            CoreSegmentError::AngleInfinite { sample, hinge, .. } => (None, Some(*sample), Some(*hinge)),
+        };
+        segment_error(self.to_string(), setting, sample, hinge)
+    }
+}
+
+/// A `SegmentError` with its `setting`, `sample` and `hinge` attributes (None where they do not apply).
+pub fn segment_error(
+    message: String,
+    setting: Option<&str>,
+    sample: Option<usize>,
+    hinge: Option<usize>,
+) -> PyErr {
+    let err = SegmentError::new_err(message);
+    Python::attach(|py| {
+        let value = err.value(py);
+        // Attributes are a convenience: failing to set them must not hide the error itself.
+        let _ = value.setattr("setting", setting);
+        let _ = value.setattr("sample", sample);
+        let _ = value.setattr("hinge", hinge);
+    });
+    err
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("OrigamiError", py.get_type::<OrigamiError>())?;
@@ -124,6 +163,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("KinematicsError", py.get_type::<KinematicsError>())?;
     m.add("FilterError", py.get_type::<FilterError>())?;
     m.add("PhysicsError", py.get_type::<PhysicsError>())?;
+    m.add("SegmentError", py.get_type::<SegmentError>())?;
     m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
     m.add("PatternWarning", py.get_type::<PatternWarning>())?;
     Ok(())

@@ -6,6 +6,7 @@ mod json;
 mod kinematics;
 mod pattern;
 mod physics;
+mod segment;
 mod utils;
 
 use pyo3::prelude::*;
@@ -20,5 +21,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kinematics::register(m)?;
     filter::register(m)?;
     physics::register(m)?;
+    segment::register(m)?;
     Ok(())
 }

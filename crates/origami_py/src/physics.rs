@@ -38,7 +38,7 @@ use crate::utils::{f64_array, without_gil};
 /// - actuated hinges' motors: ``actuator_stiffness_n_m_per_rad`` (0.05), ``actuator_damping_n_m_s_per_rad``
 ///   (5e-4), ``actuator_max_torque_n_m`` (0.05); hinges without pattern values:
 ///   ``spring_stiffness_n_m_per_rad`` (1e-4, spring hinges), ``hinge_damping_n_m_s_per_rad`` (1e-6);
-/// - fingertips: ``fingertip_friction`` (0.8), ``fingertip_mass_kg`` (0.02, the ``M`` of the paper's
+/// - fingertips: ``fingertip_friction`` (0.8), ``fingertip_mass_kg`` (0.005, the ``M`` of the paper's
 ///   ``F_c = M V_h / dt``), ``fingertip_max_speed_m_s`` (1, the hand's top speed);
 /// - ``max_speed_m_s`` (50): a tile faster than this counts as a blow-up;
 /// - ``initial_angles`` ((H,) rad, default the pattern's fold angles).
@@ -115,7 +115,7 @@ impl Simulation {
         stop_on_release=false, release_delay_s=0.05, release_rate_per_s=40.0,
         actuator_stiffness_n_m_per_rad=0.05, actuator_damping_n_m_s_per_rad=5.0e-4,
         actuator_max_torque_n_m=0.05, spring_stiffness_n_m_per_rad=1.0e-4,
-        hinge_damping_n_m_s_per_rad=1.0e-6, fingertip_friction=0.8, fingertip_mass_kg=0.02,
+        hinge_damping_n_m_s_per_rad=1.0e-6, fingertip_friction=0.8, fingertip_mass_kg=0.005,
         fingertip_max_speed_m_s=1.0, tile_friction=0.3, max_speed_m_s=50.0, initial_angles=None
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -273,7 +273,19 @@ impl Simulation {
         self.with(|sim| Ok(sim.joint_mode().name()))
     }
 
-    /// The hinges that close loops (L,) int, in the order of ``closure_errors``.
+    /// The hinges held by impulse joints, which can drift (D,) int, in the order of ``closure_errors``: the
+    /// loop hinges in multibody mode, every hinge in impulse mode.
+    #[getter]
+    fn drift_hinges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        self.with(|sim| {
+            Ok(PyArray1::from_iter(
+                py,
+                sim.drift_hinges().iter().map(|&h| h as i64),
+            ))
+        })
+    }
+
+    /// The hinges that close loops of the BFS tree (L,) int.
     #[getter]
     fn loop_hinges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
         self.with(|sim| {
@@ -341,6 +353,26 @@ impl Simulation {
     fn set_hinge_torques(&self, torques: &Bound<'_, PyAny>) -> PyResult<()> {
         let t = values(torques, "torques")?;
         self.with(|sim| sim.set_hinge_torques(&t).map_err(ToPyErr::to_py))
+    }
+
+    /// Sets hinges' passive springs: ``stiffness`` (H,) N m/rad and ``rest`` (H,) rad, NaN (or None for the
+    /// whole array) leaving a value as it is.
+    #[pyo3(signature = (*, stiffness=None, rest=None))]
+    fn set_hinge_springs(
+        &self,
+        stiffness: Option<&Bound<'_, PyAny>>,
+        rest: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.with(|sim| Ok(sim.n_hinges()))?;
+        let k = stiffness
+            .map(|a| values(a, "stiffness"))
+            .transpose()?
+            .unwrap_or_else(|| vec![f64::NAN; n]);
+        let r = rest
+            .map(|a| values(a, "rest"))
+            .transpose()?
+            .unwrap_or_else(|| vec![f64::NAN; n]);
+        self.with(|sim| sim.set_hinge_springs(&k, &r).map_err(ToPyErr::to_py))
     }
 
     /// Releases every actuated hinge: no target and no torque, only its passive spring.

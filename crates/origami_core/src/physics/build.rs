@@ -520,11 +520,29 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     };
 
     let tile_component = components(n_tiles, pattern);
+    let tile_points = (0..n_tiles)
+        .map(|t| {
+            pattern.tile_vertices()[t]
+                .iter()
+                .map(|&v| to_glam(&(pattern.vertices()[v] - tile_centroid[t])))
+                .collect()
+        })
+        .collect();
+    let mut component_multibody = HashMap::new();
+    for hinge in &hinges {
+        if let JointRef::Multibody(handle) = hinge.joint {
+            component_multibody
+                .entry(tile_component[hinge.tiles[0]])
+                .or_insert(handle);
+        }
+    }
     let n_components = tile_component.iter().max().map_or(0, |m| m + 1);
     let mut sim = Simulation {
         n_tiles,
         tile_body,
         tile_centroid,
+        tile_points,
+        component_multibody,
         collider_tile,
         tile_component,
         component_last_touch_s: vec![f64::NEG_INFINITY; n_components],

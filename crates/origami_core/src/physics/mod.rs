@@ -232,7 +232,7 @@ impl Default for Settings {
             spring_stiffness_n_m_per_rad: 1.0e-4,
             hinge_damping_n_m_s_per_rad: 1.0e-6,
             fingertip_friction: 0.8,
-            fingertip_mass_kg: 0.02,
+            fingertip_mass_kg: 0.005,
             fingertip_max_speed_m_s: 1.0,
             tile_friction: 0.3,
             max_speed_m_s: 50.0,
@@ -305,6 +305,10 @@ pub struct Simulation {
     /// Per tile: its body, and its flat centroid (the body frame's origin in the flat pattern).
     tile_body: Vec<RigidBodyHandle>,
     tile_centroid: Vec<Vec3>,
+    /// Per tile, its polygon's corners in its body frame (for the speed cap).
+    tile_points: Vec<Vec<Vector>>,
+    /// Per component with a multibody, one of its joints (to reach its generalized velocities).
+    component_multibody: std::collections::HashMap<usize, MultibodyJointHandle>,
     collider_tile: std::collections::HashMap<ColliderHandle, usize>,
     /// Component (connected set of tiles) of each tile, for the release drag.
     tile_component: Vec<usize>,
@@ -539,6 +543,54 @@ impl Simulation {
         Ok(())
     }
 
+    /// Sets the passive springs of hinges: `stiffness` (H,) N m/rad and `rest` (H,) rad. NaN leaves a value
+    /// as it is. This is how a scenario moves a sheet through its springs (the benchmarks' fold and release).
+    pub fn set_hinge_springs(&mut self, stiffness: &[f64], rest: &[f64]) -> Result<(), PhysicsError> {
+        let n = self.hinges.len();
+        for (what, values) in [("spring stiffness", stiffness), ("spring rest angle", rest)] {
+            if values.len() != n {
+                return Err(PhysicsError::Length {
+                    what,
+                    got: values.len(),
+                    expected: n,
+                });
+            }
+            if let Some(index) = values.iter().position(|v| v.is_infinite()) {
+                return Err(PhysicsError::NonFinite {
+                    what,
+                    index,
+                    value: values[index],
+                });
+            }
+        }
+        if let Some(h) = stiffness.iter().position(|&k| k < 0.0) {
+            return Err(PhysicsError::Setting {
+                name: "spring stiffness",
+                value: format!("{} on hinge {h}", stiffness[h]),
+                reason: "must be >= 0",
+            });
+        }
+        for h in 0..n {
+            let hinge = &mut self.hinges[h];
+            if !stiffness[h].is_nan() {
+                hinge.stiffness = stiffness[h];
+            }
+            if !rest[h].is_nan() {
+                hinge.rest = rest[h];
+            }
+            let (k, r) = (hinge.stiffness, hinge.rest);
+            if let JointRef::Multibody(handle) = hinge.joint {
+                if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
+                    if let Some(link) = mb.link_mut(link) {
+                        link.joint.set_spring(3, k, r);
+                    }
+                }
+            }
+            self.apply_drive(h);
+        }
+        Ok(())
+    }
+
     /// Releases every actuated hinge (no target, no torque).
     pub fn release_actuators(&mut self) {
         for h in 0..self.hinges.len() {
@@ -745,6 +797,7 @@ impl Simulation {
             self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;
             self.check(sub)?;
             self.update_angles();
+            let mut touched_now = Vec::new();
             for i in 0..self.fingertips.len() {
                 let touched = self.fingertips[i].read_contacts(
                     dt,
@@ -753,13 +806,62 @@ impl Simulation {
                     &self.collider_tile,
                 );
                 for tile in touched {
-                    self.component_last_touch_s[self.tile_component[tile]] = self.time_s;
+                    let c = self.tile_component[tile];
+                    self.component_last_touch_s[c] = self.time_s;
+                    if !touched_now.contains(&c) {
+                        touched_now.push(c);
+                    }
                 }
+            }
+            for &c in &touched_now {
+                self.limit_speed(c);
             }
         }
         self.frame += 1;
         self.time_s = self.frame as f64 * self.settings.frame_dt_s;
         Ok(())
+    }
+
+    /// Caps the sheet a fingertip touches at the hand's top speed: if any point of one of its tiles moves
+    /// faster than `fingertip_max_speed_m_s`, every velocity of the sheet is scaled down to it. A light tile
+    /// struck near its hinge would otherwise spin up far faster than the hand (the lever), which is the
+    /// fling the paper's force cap exists to prevent.
+    fn limit_speed(&mut self, component: usize) {
+        let cap = self.settings.fingertip_max_speed_m_s;
+        let mut fastest: f64 = 0.0;
+        for (tile, &b) in self.tile_body.iter().enumerate() {
+            if self.tile_component[tile] != component {
+                continue;
+            }
+            let rb = &self.bodies[b];
+            if !rb.is_dynamic() {
+                continue;
+            }
+            for p in &self.tile_points[tile] {
+                fastest = fastest.max(rb.velocity_at_point(rb.position().transform_point(*p)).length());
+            }
+        }
+        if fastest <= cap {
+            return;
+        }
+        let factor = cap / fastest;
+        for (tile, &b) in self.tile_body.iter().enumerate() {
+            if self.tile_component[tile] != component {
+                continue;
+            }
+            if let Some(rb) = self.bodies.get_mut(b) {
+                if rb.is_dynamic() {
+                    let (v, w) = (rb.linvel(), rb.angvel());
+                    rb.set_linvel(v * factor, true);
+                    rb.set_angvel(w * factor, true);
+                }
+            }
+        }
+        if let Some(&handle) = self.component_multibody.get(&component) {
+            if let Some((mb, _)) = self.multibody_joints.get_mut(handle) {
+                mb.generalized_velocity_mut().scale_mut(factor);
+            }
+        }
     }
 
     /// Commanded torques, as equal and opposite user torques on the hinge's two tiles.

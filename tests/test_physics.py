@@ -206,3 +206,18 @@ def test_meeting_gaps_are_zero_for_the_ideal_state() -> None:
     sim = origami.Simulation(pat, gravity=[0, 0, 0], tile_contacts=False)
     assert len(meeting_pairs(pat)) == 3
     assert meeting_gaps(sim, pat).max() < 1e-9
+
+
+@pytest.mark.parametrize("name", ["sheet16", "miura_4x4"])
+def test_loops_stay_closed_through_a_60_s_fold_and_release(name: str) -> None:
+    r = example("fold_release").run(name, seconds=60.0)
+    assert r["n_loops"] > 0
+    assert np.degrees(r["fold_error_rad"]) < 2.0  # the springs really folded the sheet
+    assert r["gap_m"] < 0.1e-3
+    assert np.degrees(r["angle_rad"]) < 0.5
+
+
+def test_soft_miura_stays_closed_at_16_substeps() -> None:
+    demo = example("fold_release")
+    at_16 = demo.run("miura_4x4", seconds=10.0, stiffness=1e-4, substeps=16)
+    assert at_16["gap_m"] < 0.1e-3 and np.degrees(at_16["angle_rad"]) < 0.5

@@ -7,43 +7,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use origami_core::kinematics::Kinematics;
 use origami_core::pattern::{ParseOptions, Pattern};
 
-/// A flat Miura-ori crease pattern of `rows` x `cols` parallelogram tiles as FOLD text (zigzag columns).
-fn miura_fold(rows: usize, cols: usize) -> String {
-    let (a, b, shift) = (10.0, 10.0, 5.77);
-    let mut coords = Vec::new();
-    for j in 0..=rows {
-        for i in 0..=cols {
-            let y = j as f64 * b + if i % 2 == 1 { shift } else { 0.0 };
-            coords.push(format!("[{},{}]", i as f64 * a, y));
-        }
-    }
-    let id = |i: usize, j: usize| j * (cols + 1) + i;
-    let mut faces = Vec::new();
-    for j in 0..rows {
-        for i in 0..cols {
-            faces.push(format!(
-                "[{},{},{},{}]",
-                id(i, j),
-                id(i + 1, j),
-                id(i + 1, j + 1),
-                id(i, j + 1)
-            ));
-        }
-    }
-    format!(
-        r#"{{"frame_unit":"mm","vertices_coords":[{}],"faces_vertices":[{}]}}"#,
-        coords.join(","),
-        faces.join(",")
-    )
-}
-
-fn bundled(name: &str) -> String {
-    let path = format!(
-        "{}/../../python/origami/patterns/{name}.fold",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
-}
+mod common;
+use common::{bundled, miura_fold};
 
 fn patterns() -> Vec<(String, Pattern)> {
     let opts = ParseOptions::default();

@@ -41,7 +41,10 @@ use crate::utils::{f64_array, without_gil};
 /// - fingertips: ``fingertip_friction`` (0.8), ``fingertip_mass_kg`` (0.005, the ``M`` of the paper's
 ///   ``F_c = M V_h / dt``), ``fingertip_max_speed_m_s`` (1, the hand's top speed);
 /// - ``max_speed_m_s`` (50): a tile faster than this counts as a blow-up;
-/// - ``initial_angles`` ((H,) rad, default the pattern's fold angles).
+/// - ``initial_angles`` ((H,) rad, default the pattern's fold angles);
+/// - ``project_loops`` (False): after every frame, project the hinge angles onto the loop-closure
+///   constraints and move the tiles there (post-stabilisation), so impulse-joint error cannot accumulate;
+///   ``projection()`` reports what the last one corrected.
 ///
 /// The same inputs give bit-identical outputs. A NaN or a blow-up raises ``PhysicsError`` naming the time
 /// and tile; the world is unusable afterwards.
@@ -116,7 +119,7 @@ impl Simulation {
         actuator_stiffness_n_m_per_rad=0.05, actuator_damping_n_m_s_per_rad=5.0e-4,
         actuator_max_torque_n_m=0.05, spring_stiffness_n_m_per_rad=1.0e-4,
         hinge_damping_n_m_s_per_rad=1.0e-6, fingertip_friction=0.8, fingertip_mass_kg=0.005,
-        fingertip_max_speed_m_s=1.0, tile_friction=0.3, max_speed_m_s=50.0, initial_angles=None
+        fingertip_max_speed_m_s=1.0, tile_friction=0.3, max_speed_m_s=50.0, initial_angles=None, project_loops=false
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -151,6 +154,7 @@ impl Simulation {
         tile_friction: f64,
         max_speed_m_s: f64,
         initial_angles: Option<&Bound<'_, PyAny>>,
+        project_loops: bool,
     ) -> PyResult<Self> {
         let joint_mode = JointMode::from_name(joint_mode).ok_or_else(|| {
             PyValueError::new_err(format!(
@@ -190,6 +194,7 @@ impl Simulation {
             tile_friction,
             max_speed_m_s,
             initial_angles: initial_angles.map(|a| values(a, "initial_angles")).transpose()?,
+            project_loops,
         };
         let pat = pattern.inner.clone();
         let sim =
@@ -420,6 +425,12 @@ impl Simulation {
             d.set_item("point", PyArray1::from_vec(py, point).reshape([c.len(), 3])?)?;
             Ok(d)
         })
+    }
+
+    /// The last frame's loop projection: ``(gap_before_m, largest_angle_change_rad)``: the worst closure gap
+    /// the frame had accumulated before it was projected away, and the largest hinge-angle correction.
+    fn projection(&self) -> PyResult<(f64, f64)> {
+        self.with(|sim| Ok(sim.projection()))
     }
 
     /// The deepest interpenetration (m) between two tiles that share no hinge, in the last substep.

@@ -520,6 +520,11 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     };
 
     let tile_component = components(n_tiles, pattern);
+    let n_components = tile_component.iter().max().map_or(0, |m| m + 1);
+    let mut component_root = vec![0; n_components];
+    for &r in kin.roots() {
+        component_root[tile_component[r]] = r;
+    }
     let tile_points = (0..n_tiles)
         .map(|t| {
             pattern.tile_vertices()[t]
@@ -536,7 +541,6 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 .or_insert(handle);
         }
     }
-    let n_components = tile_component.iter().max().map_or(0, |m| m + 1);
     let mut sim = Simulation {
         n_tiles,
         tile_body,
@@ -566,6 +570,9 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         params,
         time_s: 0.0,
         frame: 0,
+        component_root,
+        kin,
+        projection: (0.0, 0.0),
         settings,
     };
     for h in 0..n_hinges {

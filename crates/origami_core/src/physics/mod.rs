@@ -25,7 +25,7 @@ mod tests;
 
 use rapier3d_f64::prelude::*;
 
-use crate::kinematics::KinematicsError;
+use crate::kinematics::{Kinematics, KinematicsError, ReconstructOptions};
 use crate::math::{Mat3, Rigid, Vec3};
 use crate::pattern::{HingeKind, Pattern};
 
@@ -203,6 +203,9 @@ pub struct Settings {
     pub max_speed_m_s: f64,
     /// Starting fold angles (H,), rad; `None` uses the pattern's `edges_foldAngle`.
     pub initial_angles: Option<Vec<f64>>,
+    /// Project the joint angles back onto the loop-closure constraints after every frame (see
+    /// [`Simulation::projection`]), so that the impulse joints' error cannot accumulate.
+    pub project_loops: bool,
 }
 
 impl Default for Settings {
@@ -237,6 +240,7 @@ impl Default for Settings {
             tile_friction: 0.3,
             max_speed_m_s: 50.0,
             initial_angles: None,
+            project_loops: false,
         }
     }
 }
@@ -312,6 +316,8 @@ pub struct Simulation {
     collider_tile: std::collections::HashMap<ColliderHandle, usize>,
     /// Component (connected set of tiles) of each tile, for the release drag.
     tile_component: Vec<usize>,
+    /// The kinematic root tile of each component.
+    component_root: Vec<usize>,
     component_last_touch_s: Vec<f64>,
     hinges: Vec<HingeJoint>,
     loop_hinges: Vec<usize>,
@@ -333,6 +339,9 @@ pub struct Simulation {
     params: IntegrationParameters,
     time_s: f64,
     frame: u64,
+    kin: Kinematics,
+    /// The last frame's projection: worst closure gap (m) before it, and the largest angle change (rad).
+    projection: (f64, f64),
 }
 
 pub(super) fn to_glam(v: &Vec3) -> Vector {
@@ -819,7 +828,97 @@ impl Simulation {
         }
         self.frame += 1;
         self.time_s = self.frame as f64 * self.settings.frame_dt_s;
+        if self.settings.project_loops && !self.drift_hinges.is_empty() {
+            self.project();
+        }
         Ok(())
+    }
+
+    /// What the last frame's loop projection did: the worst closure gap (m) of the drift hinges before
+    /// it, and the largest hinge-angle change (rad) it made. Zeros when projection is off or not needed.
+    pub fn projection(&self) -> (f64, f64) {
+        self.projection
+    }
+
+    /// Post-stabilisation of the loops: the hinge angles are projected onto the loop-closure constraints
+    /// (weighted least squares, as `Kinematics::reconstruct`) and the tiles are moved there. Velocities are
+    /// left as the solver made them. The correction is the error one frame accumulates, so it stays small.
+    fn project(&mut self) {
+        let before = self.closure_errors().iter().fold(0.0_f64, |m, e| m.max(e.0));
+        let measured = self.hinge_angles();
+        let mut out = vec![0.0; measured.len()];
+        let options = ReconstructOptions {
+            max_iterations: 8,
+            ..ReconstructOptions::default()
+        };
+        if self
+            .kin
+            .reconstruct_into(&measured, None, Some(&measured), &mut out, &options)
+            .is_err()
+            || out.iter().any(|a| !a.is_finite())
+        {
+            return;
+        }
+        let change = measured
+            .iter()
+            .zip(&out)
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        self.projection = (before, change);
+        match self.joint_mode {
+            JointMode::Multibody => {
+                let mut touched = Vec::new();
+                for (h, hinge) in self.hinges.iter().enumerate() {
+                    let JointRef::Multibody(handle) = hinge.joint else {
+                        continue;
+                    };
+                    let Some((mb, link)) = self.multibody_joints.get_mut(handle) else {
+                        continue;
+                    };
+                    let Some(dof) = mb.link(link).map(|l| l.assembly_id()) else {
+                        continue;
+                    };
+                    let mut disp = vec![0.0; mb.ndofs()];
+                    disp[dof] = out[h] - measured[h];
+                    mb.apply_displacements(&disp);
+                    if !touched.contains(&handle) {
+                        touched.push(handle);
+                    }
+                }
+                for handle in touched {
+                    if let Some((mb, _)) = self.multibody_joints.get_mut(handle) {
+                        mb.forward_kinematics(&self.bodies, false);
+                        mb.update_rigid_bodies(&mut self.bodies, false);
+                    }
+                }
+            }
+            _ => {
+                let Ok(chain) = self.kin.tile_poses(&out) else {
+                    return;
+                };
+                // Each component keeps its root where it is; its other tiles follow the projected angles.
+                let root_pose: Vec<Rigid> = (0..self.n_tiles)
+                    .map(|t| {
+                        let root = self.component_root[self.tile_component[t]];
+                        self.world_from_tile(root)
+                    })
+                    .collect();
+                for t in 0..self.n_tiles {
+                    let world_from_tile = root_pose[t].compose(&chain[t]);
+                    let pose = pose_from_rigid(&world_from_tile.compose(&Rigid {
+                        rotation: Mat3::identity(),
+                        translation: self.tile_centroid[t],
+                    }));
+                    if let Some(rb) = self.bodies.get_mut(self.tile_body[t]) {
+                        if rb.is_dynamic() {
+                            rb.set_position(pose, false);
+                        }
+                    }
+                }
+            }
+        }
+        for (h, a) in out.iter().enumerate() {
+            self.hinges[h].angle = *a;
+        }
     }
 
     /// Caps the sheet a fingertip touches at the hand's top speed: if any point of one of its tiles moves

@@ -1,0 +1,134 @@
+"""The physics world timed against MuJoCo on the same fold-and-release runs, in one run, with ratios.
+
+Run as ``python benches/bench_physics.py [--models NAME ...] [--json PATH]``. Needs ``pip install
+mujoco`` (the ``bench`` extra). The MuJoCo side, its scenario and its equal-drift search are
+``benches/mujoco_peer.py``.
+
+For each model (sheet16, dual_tetra, miura_16x16, miura_32x32) and with tile contacts on and off:
+
+- ours: ``origami.Simulation`` at its defaults (8 substeps, 8 solver iterations, the joint formulation that
+  ``joint_mode="auto"`` picks), started flat, every hinge spring set to 0.01 N m/rad toward the peer's
+  consistent folded state q* for the first half of the run and toward flat for the second half (as
+  ``mujoco_peer.run_fold_release``). Only ``step`` is timed. Loop drift is the worst over frames of
+  ``closure_errors`` (the gap between a loop hinge's end points as its two tiles place them, the same
+  measure as the peer's connect anchors); ``project_loops`` is off, so nothing hides the solver's error.
+- MuJoCo at its default build (8 substeps), and at the cheapest setting whose drift is no larger than ours
+  (``equal_drift``), which is the comparison the issue asks for. When MuJoCo cannot reach our drift on the
+  ladder, the row says so.
+
+Differences that remain between the two builds: our loop hinges carry the 0.01 N m/rad spring too (MuJoCo's
+connect constraints cannot), our hinge damping is the pattern's, and where a pattern gives tile masses we
+use them (sheet16's 1850 kg/m^3 laminate) where the peer uses 1900 kg/m^3. All runs are one process, one
+core, on a shared machine: expect noise of tens of percent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+import origami
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import mujoco_peer
+
+DURATION_S = {"sheet16": 10.0, "dual_tetra": 10.0, "miura_16x16": 2.0, "miura_32x32": 1.0}
+STIFFNESS = 0.01
+
+
+def ours(
+    pattern: origami.Pattern, q_star: np.ndarray, *, duration_s: float, contacts: bool
+) -> dict[str, Any]:
+    """Our fold-and-release run; returns rtf, ms_per_frame, drift_mm_max, joint_mode, error (or None)."""
+    h = pattern.n_hinges
+    sim = origami.Simulation(pattern, initial_angles=np.zeros(h), tile_contacts=contacts)
+    sim.set_hinge_springs(stiffness=np.full(h, STIFFNESS), rest=q_star)
+    frames = round(duration_s * 30)
+    wall, drift, error = 0.0, 0.0, None
+    for i in range(frames):
+        if i == frames // 2:
+            sim.set_hinge_springs(rest=np.zeros(h))
+        t0 = time.perf_counter()
+        try:
+            sim.step(1)
+        except origami.PhysicsError as e:
+            error = str(e)
+            break
+        wall += time.perf_counter() - t0
+        e = sim.closure_errors()
+        if len(e):
+            drift = max(drift, float(e[:, 0].max()))
+    done = i + 1 if error is None else i
+    sim_s = done / 30
+    return {
+        "rtf": sim_s / wall if wall else float("nan"),
+        "ms_per_frame": wall / max(done, 1) * 1e3,
+        "drift_mm_max": drift * 1e3,
+        "joint_mode": sim.joint_mode if error is None else "?",
+        "error": error,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", nargs="*", default=list(DURATION_S))
+    parser.add_argument("--json", type=pathlib.Path)
+    args = parser.parse_args(argv)
+    rows = []
+    print(f"{mujoco_peer.machine()}")
+    header = (
+        f"{'model':12s} {'contacts':8s} | {'ours RTF':>9s} {'drift mm':>9s} {'mode':9s} | "
+        f"{'MJ default RTF':>14s} {'drift mm':>9s} | {'MJ equal-drift RTF':>18s} {'setting':>22s} | ratio"
+    )
+    print(header)
+    for name in args.models:
+        pattern, q_star = mujoco_peer.fold_targets(name)
+        duration = DURATION_S[name]
+        for contacts in (True, False):
+            mine = ours(pattern, q_star, duration_s=duration, contacts=contacts)
+            mj = mujoco_peer.run_fold_release(pattern, q_star, duration_s=duration, contacts=contacts)
+            target = max(mine["drift_mm_max"], 0.01)
+            eq = mujoco_peer.equal_drift(pattern, q_star, target, duration_s=duration, contacts=contacts)
+            best = eq["best"]
+            ratio = mine["rtf"] / best["rtf"] if best else float("nan")
+            setting = (
+                f"{best['substeps']} substeps, solref {best['solver']['eq_solref']}"
+                if best
+                else "not reached"
+            )
+            mj_flag = " (unstable)" if mj.get("unstable") else ""
+            print(
+                f"{name:12s} {'on' if contacts else 'off':8s} | "
+                f"{mine['rtf']:9.2f} {mine['drift_mm_max']:9.3f} "
+                f"{mine['joint_mode']:9s} | {mj['rtf']:14.2f} {mj['drift_mm_max']:9.2f}{mj_flag} | "
+                f"{(best['rtf'] if best else float('nan')):18.3f} {setting[:22]:>22s} | {ratio:.1f}x",
+                flush=True,
+            )
+            rows.append(
+                {
+                    "model": name,
+                    "contacts": contacts,
+                    "duration_s": duration,
+                    "ours": mine,
+                    "mujoco_default": {k: mj[k] for k in ("rtf", "ms_per_frame", "drift_mm_max", "unstable")},
+                    "mujoco_equal_drift": (
+                        {k: best[k] for k in ("rtf", "ms_per_frame", "drift_mm_max", "substeps", "solver")}
+                        if best
+                        else None
+                    ),
+                    "ratio": ratio,
+                }
+            )
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

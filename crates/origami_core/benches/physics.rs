@@ -1,0 +1,56 @@
+//! Criterion benches of the physics world: the cost of one 1/30 s frame (8 substeps, default settings,
+//! gravity on, tile contacts on) for sheet16, dual_tetra and flat Miura sheets of 16x16 and 32x32 tiles,
+//! released from a folded start against 0.01 N m/rad hinge springs. Run with `cargo bench -p origami_core
+//! --bench physics`; the real-time factor is 33.3 ms divided by the time per frame.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use origami_core::pattern::{ParseOptions, Pattern};
+use origami_core::physics::{Settings, Simulation};
+
+mod common;
+use common::{bundled, miura_fold};
+
+fn world(pattern: &Pattern) -> Simulation {
+    let h = pattern.n_hinges();
+    // A folded start, released: every hinge at 30 deg, alternating in sign, springing back to flat.
+    let start: Vec<f64> = (0..h).map(|i| if i % 2 == 0 { 0.5 } else { -0.5 }).collect();
+    let settings = Settings {
+        initial_angles: Some(start),
+        ..Settings::default()
+    };
+    let mut sim = Simulation::new(pattern, settings).expect("pattern builds");
+    sim.set_hinge_springs(&vec![0.01; h], &vec![0.0; h])
+        .expect("valid springs");
+    sim
+}
+
+fn frame(c: &mut Criterion) {
+    let opts = ParseOptions::default();
+    let models = [
+        ("sheet16", bundled("sheet16")),
+        ("dual_tetra", bundled("dual_tetra")),
+        ("miura_16x16", miura_fold(16, 16)),
+        ("miura_32x32", miura_fold(32, 32)),
+    ];
+    let mut group = c.benchmark_group("physics_frame");
+    group.sample_size(10);
+    for (name, text) in models {
+        let pattern = Pattern::from_fold_str(&text, &opts).expect("valid pattern");
+        let mut sim = world(&pattern);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                // A world that diverged is rebuilt, so the bench measures stepping, not error paths.
+                if sim.step(1).is_err() {
+                    sim = world(&pattern);
+                }
+                black_box(sim.time_s())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, frame);
+criterion_main!(benches);

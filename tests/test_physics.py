@@ -221,3 +221,66 @@ def test_soft_miura_stays_closed_at_16_substeps() -> None:
     demo = example("fold_release")
     at_16 = demo.run("miura_4x4", seconds=10.0, stiffness=1e-4, substeps=16)
     assert at_16["gap_m"] < 0.1e-3 and np.degrees(at_16["angle_rad"]) < 0.5
+
+
+def test_a_fast_hand_cannot_fling_a_tile() -> None:
+    # A fingertip input at 10 m/s strikes the corner tile of sheet16 near its hinge, from below.
+    pat = origami.load_pattern("sheet16")
+    near_hinge = 0.8 * pat.vertices[2] + 0.2 * pat.vertices[9]
+
+    def fastest_corner(top_speed: float) -> float:
+        sim = origami.Simulation(pat, gravity=[0, 0, 0], fingertip_max_speed_m_s=top_speed)
+        f = sim.add_fingertip(near_hinge - np.array([0, 0, 0.006]), 0.003)
+        fastest = 0.0
+        for i in range(10):
+            sim.move_fingertip(f, near_hinge + np.array([0, 0, 0.33 * (i + 1)]))
+            sim.step(1)
+            # Tile 8 turns about its hinge to the anchored tile 0; its corners are at most 14.2 mm from it.
+            fastest = max(fastest, abs(float(sim.hinge_velocities()[8])) * 0.0142)
+        return fastest
+
+    slow, fast = fastest_corner(0.3), fastest_corner(1.0)
+    assert slow <= 0.3 * 1.05 and fast <= 1.0 * 1.05  # never faster than the hand
+    assert fast > 1.5 * slow  # the hand's speed is what sets the push
+
+
+def test_non_convex_tiles_are_split_into_convex_pieces() -> None:
+    # One L-shaped tile (a non-convex hexagon) hinged to a square; a fingertip dropped into the L's notch
+    # meets nothing (a single convex hull would fill the notch), one dropped onto the L is stopped.
+    fold = {
+        "frame_unit": "mm",
+        "vertices_coords": [[0, 0], [20, 0], [20, 10], [10, 10], [10, 20], [0, 20], [-20, 0], [-20, 20]],
+        "faces_vertices": [[0, 1, 2, 3, 4, 5], [6, 0, 5, 7]],
+    }
+    pat = origami.Pattern.from_fold(fold)
+    assert pat.n_tiles == 2
+    sim = origami.Simulation(pat, gravity=[0, 0, 0], anchors=[0, 1])
+    in_notch = sim.add_fingertip([0.016, 0.016, 0.01], 0.002)
+    on_tile = sim.add_fingertip([0.005, 0.005, 0.01], 0.002)
+    for _ in range(10):
+        sim.move_fingertip(in_notch, [0.016, 0.016, -0.01])
+        sim.move_fingertip(on_tile, [0.005, 0.005, -0.01])
+        sim.step(1)
+    assert sim.fingertip_position(in_notch)[2] == pytest.approx(-0.01, abs=1e-4)
+    assert sim.fingertip_position(on_tile)[2] > 0.002  # resting on the 1.5 mm slab: 0.75 + 2 mm
+
+
+def test_ground_plane_catches_a_free_sheet() -> None:
+    pat = origami.load_pattern("tetra4")
+    sim = origami.Simulation(pat, anchors=[], ground_z_m=-0.05, initial_angles=np.zeros(3))
+    sim.step(60)
+    z = sim.tile_poses()[:, 2, 3]
+    # Every tile lies on the ground: its mid-plane half a thickness above it.
+    np.testing.assert_allclose(z, -0.05 + 0.00075, atol=3e-4)
+
+    # Without ground: free fall, at g without drag, and at the terminal speed sqrt(m g / D) with it.
+    vacuum = origami.Simulation(pat, anchors=[], initial_angles=np.zeros(3), drag_n_s2_per_m2=0.0)
+    vacuum.step(30)
+    assert vacuum.tile_poses()[0, 2, 3] == pytest.approx(-0.5 * 9.81, rel=0.01)
+    air = origami.Simulation(pat, anchors=[], initial_angles=np.zeros(3), angular_drag_n_m_s2=0.0)
+    air.step(45)
+    z0 = air.tile_poses()[0, 2, 3]
+    air.step(15)
+    speed = (z0 - air.tile_poses()[0, 2, 3]) / 0.5
+    mass = pat.face_mass[0]  # four equal tiles, so the sheet falls as one tile would
+    assert speed == pytest.approx(np.sqrt(mass * 9.81 / 0.05), rel=0.03)

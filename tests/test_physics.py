@@ -284,3 +284,30 @@ def test_ground_plane_catches_a_free_sheet() -> None:
     speed = (z0 - air.tile_poses()[0, 2, 3]) / 0.5
     mass = pat.face_mass[0]  # four equal tiles, so the sheet falls as one tile would
     assert speed == pytest.approx(np.sqrt(mass * 9.81 / 0.05), rel=0.03)
+
+
+def test_a_virtual_demonstration_becomes_the_papers_five_step_program(tmp_path: pathlib.Path) -> None:
+    # The paper's Fig. 13 scenario, demonstrated on the virtual tetra4 through its hinge motors (0-based
+    # hinges): 2; 0 and 1 together; 0; 1; 2. Recorded as it runs, then segmented by the CLI.
+    from origami.cli import main
+    from origami.program import Program
+    from origami.simulate import record
+
+    pat = origami.load_pattern("tetra4")
+    sim = origami.Simulation(pat, initial_angles=np.zeros(3))
+    plan = [(2, {2: 50}), (5, {0: 40, 1: 40}), (8, {0: 80}), (11, {1: 80}), (14, {2: 100})]
+    targets = np.zeros(3)
+
+    def demonstrate(s: origami.Simulation, i: int) -> None:
+        for start_s, moves in plan:
+            if i == round(start_s * 30):
+                for h, deg in moves.items():
+                    targets[h] = np.radians(deg)
+                s.set_hinge_targets(targets)
+
+    rec = record(sim, pat, tmp_path / "virtual.jsonl", 17 * 30, pattern_name="tetra4", on_frame=demonstrate)
+    assert main(["segment", str(rec), "-o", str(tmp_path / "program.json")]) == 0
+    program = Program.load(tmp_path / "program.json")
+    moved = [set(step.moved) for step in program.steps]
+    assert moved == [{2}, {0, 1}, {0}, {1}, {2}]
+    np.testing.assert_allclose(program.steps[-1].targets_deg, [80, 80, 100], atol=3.0)

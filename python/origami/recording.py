@@ -272,8 +272,9 @@ def _column(rows: list[list[float | None]], n: int, line_nos: list[int], name: s
         if not isinstance(row, list) or len(row) != n:
             raise ValueError(f"{path}:{ln}: {name} must be a list of {n} numbers")
     try:
+        # (len(rows), n), not (-1, n): a recording of the virtual robot has no sensor channels (n = 0).
         return np.array([[np.nan if v is None else v for v in r] for r in rows], dtype=np.float64).reshape(
-            -1, n
+            len(rows), n
         )
     except (TypeError, ValueError):
         raise ValueError(f"{path}: {name} holds a non-numeric value") from None

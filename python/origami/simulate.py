@@ -1,12 +1,17 @@
-"""Helpers around `origami.Simulation`: where a folded state's vertices should meet, and how far apart
-the simulation has them.
+"""Helpers around `origami.Simulation`: where a folded state's vertices should meet, how far apart the
+simulation has them, and recording a simulated run for the segmenter.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 
 from origami._core import Kinematics, Pattern, Simulation
+from origami.recording import Recorder
 
 
 def meeting_pairs(pattern: Pattern, angles: np.ndarray | None = None, tol_m: float = 1e-6) -> np.ndarray:
@@ -54,3 +59,34 @@ def meeting_gaps(sim: Simulation, pattern: Pattern, pairs: np.ndarray | None = N
         max(np.linalg.norm(pa - pb) for pa in where[a].values() for pb in where[b].values()) for a, b in pairs
     ]
     return np.array(gaps, dtype=np.float64)
+
+
+def record(
+    sim: Simulation,
+    pattern: Pattern,
+    path: str | os.PathLike[str],
+    frames: int,
+    *,
+    pattern_name: str,
+    on_frame: Callable[[Simulation, int], None] | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Runs `frames` frames of `sim` and writes each one to a recording as it happens (the format of
+    `origami.recording`, which `origami segment` reads): the simulated time and the hinge angles, with no
+    sensor channels. `on_frame(sim, i)` runs before frame ``i`` is stepped, to move fingertips or set
+    targets: a demonstration in the virtual environment.
+    """
+    with Recorder(
+        path,
+        pattern_name=pattern_name,
+        channels=[],
+        n_hinges=pattern.n_hinges,
+        metadata={"source": "origami.Simulation", "frame_dt_s": 1.0 / 30.0},
+        overwrite=overwrite,
+    ) as rec:
+        for i in range(frames):
+            if on_frame is not None:
+                on_frame(sim, i)
+            sim.step(1)
+            rec.write(sim.time, raw_ohm=[], angles_rad=sim.hinge_angles())
+    return Path(path)

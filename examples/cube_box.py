@@ -9,15 +9,13 @@ from __future__ import annotations
 import numpy as np
 
 import origami
-from origami.simulate import meeting_gaps
+from origami.simulate import fold_from_flat, meeting_gaps
 
 
 def run(seconds: float = 6.0) -> dict[str, np.ndarray | float]:
     """Fold the cube net from flat; return the final angles (deg) and the largest seam gap (m)."""
     pat = origami.load_pattern("cube")
-    sim = origami.Simulation(pat, initial_angles=np.zeros(pat.n_hinges))
-    sim.set_hinge_targets(pat.hinge_fold_angles)
-    sim.step(round(seconds * 30))
+    sim = fold_from_flat(pat, seconds)
     return {"angles_deg": np.degrees(sim.hinge_angles()), "max_gap_m": float(meeting_gaps(sim, pat).max())}
 
 

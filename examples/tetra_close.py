@@ -10,15 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 import origami
-from origami.simulate import meeting_gaps
+from origami.simulate import fold_from_flat, meeting_gaps
 
 
 def run(pattern: str = "tetra4", seconds: float = 5.0) -> dict[str, float]:
     """Fold `pattern` flat-to-target and return the final angles (deg) and the largest tip gap (m)."""
     pat = origami.load_pattern(pattern)
-    sim = origami.Simulation(pat, initial_angles=np.zeros(pat.n_hinges))
-    sim.set_hinge_targets(np.where(np.array(pat.hinge_kind) == "actuated", pat.hinge_fold_angles, np.nan))
-    sim.step(round(seconds * 30))
+    sim = fold_from_flat(pat, seconds)
     return {"angles_deg": np.degrees(sim.hinge_angles()), "max_gap_m": float(meeting_gaps(sim, pat).max())}
 
 

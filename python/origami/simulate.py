@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -59,6 +60,16 @@ def meeting_gaps(sim: Simulation, pattern: Pattern, pairs: np.ndarray | None = N
         max(np.linalg.norm(pa - pb) for pa in where[a].values() for pb in where[b].values()) for a, b in pairs
     ]
     return np.array(gaps, dtype=np.float64)
+
+
+def fold_from_flat(pattern: Pattern, seconds: float, **settings: Any) -> Simulation:
+    """Starts `pattern` flat, gives every actuated hinge its fold angle as a motor target, and runs
+    `seconds`; returns the simulation (further `settings` go to `Simulation`)."""
+    sim = Simulation(pattern, initial_angles=np.zeros(pattern.n_hinges), **settings)
+    actuated = np.array(pattern.hinge_kind) == "actuated"
+    sim.set_hinge_targets(np.where(actuated, pattern.hinge_fold_angles, np.nan))
+    sim.step(round(seconds * 30))
+    return sim
 
 
 def record(

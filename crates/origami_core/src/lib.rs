@@ -36,3 +36,5 @@ pub mod math;
 pub mod pattern;
 pub mod physics;
 pub mod segment;
+#[cfg(test)]
+mod testing;

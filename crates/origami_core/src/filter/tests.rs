@@ -4,6 +4,8 @@
 
 use proptest::prelude::*;
 
+use crate::testing::Rng;
+
 use super::{Filter, FilterError, Median, MovingAverage, OnePole};
 
 /// A filter of each kind, chosen by `kind` (0 moving average, 1 one-pole, 2 median).
@@ -26,19 +28,6 @@ fn run_frames(f: &mut dyn Filter, x: &[f64]) -> Vec<f64> {
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
-}
-
-/// splitmix64, mapped to [-1, 1): a fixed, dependency-free source of test signals.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
 }
 
 /// The mean of the last `window` samples of channel `c` up to frame `t` (fewer at the start), summed

@@ -515,37 +515,33 @@ impl Simulation {
     /// Sets position targets (H,), rad, for actuated hinges. NaN leaves a hinge as it is; a finite value on a
     /// hinge that is not actuated is an error.
     pub fn set_hinge_targets(&mut self, targets: &[f64]) -> Result<(), PhysicsError> {
-        self.check_actuated("hinge target", targets, |t| !t.is_nan())?;
-        for (h, &t) in targets.iter().enumerate() {
-            if !t.is_nan() {
-                if !t.is_finite() {
-                    return Err(PhysicsError::NonFinite {
-                        what: "hinge target",
-                        index: h,
-                        value: t,
-                    });
-                }
-                self.hinges[h].drive = Drive::Target(t);
-                self.apply_drive(h);
-            }
-        }
-        Ok(())
+        self.command("hinge target", targets, Drive::Target)
     }
 
     /// Commands torques (H,), N m, on actuated hinges; positive folds toward positive angles. NaN leaves a
     /// hinge as it is. A torque replaces the hinge's position target until a new target is set.
     pub fn set_hinge_torques(&mut self, torques: &[f64]) -> Result<(), PhysicsError> {
-        self.check_actuated("hinge torque", torques, |t| !t.is_nan())?;
-        for (h, &t) in torques.iter().enumerate() {
-            if !t.is_nan() {
-                if !t.is_finite() {
-                    return Err(PhysicsError::NonFinite {
-                        what: "hinge torque",
-                        index: h,
-                        value: t,
-                    });
-                }
-                self.hinges[h].drive = Drive::Torque(t);
+        self.command("hinge torque", torques, Drive::Torque)
+    }
+
+    /// Validates a command for every hinge (all of it before any takes effect) and applies it.
+    fn command(
+        &mut self,
+        what: &'static str,
+        values: &[f64],
+        drive: fn(f64) -> Drive,
+    ) -> Result<(), PhysicsError> {
+        self.check_actuated(what, values, |v| !v.is_nan())?;
+        if let Some(index) = values.iter().position(|v| v.is_infinite()) {
+            return Err(PhysicsError::NonFinite {
+                what,
+                index,
+                value: values[index],
+            });
+        }
+        for (h, &v) in values.iter().enumerate() {
+            if !v.is_nan() {
+                self.hinges[h].drive = drive(v);
                 self.apply_drive(h);
             }
         }

@@ -4,24 +4,13 @@
 
 use proptest::prelude::*;
 
+use crate::testing::Rng;
+
 use super::{segment, Phase, SegmentError, SegmentSettings, Segmenter, Step, DEG, PRESETS};
 
 /// trigger 5 deg, band 1 deg, settle 0.5 s.
 fn settings() -> SegmentSettings {
     SegmentSettings::new(5.0 * DEG, 1.0 * DEG, 0.5).expect("valid")
-}
-
-/// splitmix64, mapped to [-1, 1): a fixed, dependency-free source of test noise.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
 }
 
 /// A demonstration at `rate_hz`: `levels[k]` (H angles, deg) is held from `k * hold_s` on, with a linear

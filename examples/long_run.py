@@ -14,11 +14,13 @@ import numpy as np
 import origami
 
 
-def run(minutes: float = 10.0, seed: int = 1, solver_iterations: int = 8) -> dict[str, float | np.ndarray]:
+def run(minutes: float = 10.0, seed: int = 1, solver_iterations: int = 12) -> dict[str, float | np.ndarray]:
     """Poke sheet16 for `minutes` of simulated time; return per-frame energy (J) and worst loop gap (m),
     and summary figures."""
     rng = np.random.default_rng(seed)
     pat = origami.load_pattern("sheet16")
+    # 12 solver iterations, not the default 8: at 8, one hard poke of this run (t = 502 s, a corner tile
+    # struck from below next to its hinge) blows the multibody up; at 12 the worst loop opening is 0.7 mm.
     sim = origami.Simulation(pat, solver_iterations=solver_iterations)
     lo, hi = pat.vertices.min(axis=0), pat.vertices.max(axis=0)
     f = sim.add_fingertip([0.02, 0.02, 0.05], 0.004)

@@ -373,10 +373,10 @@ def test_bad_input_is_a_segment_error_naming_the_sample() -> None:
         origami.segment(times, bad_a)
     assert (e.value.sample, e.value.hinge) == (4, 1)
     with pytest.raises(
-        SegmentError, match=r"times has shape \(10,\), angles \(9, 2\); expected \(T,\) and \(T, H\)"
+        ValueError, match=r"times has shape \(10,\), angles \(9, 2\); expected \(T,\) and \(T, H\)"
     ):
         origami.segment(times, angles[:9])
-    with pytest.raises(SegmentError, match=r"angles \(10,\)"):
+    with pytest.raises(ValueError, match=r"angles \(10,\)"):
         origami.segment(times, angles[:, 0])
     with pytest.raises(SegmentError, match=r"band = -1: must be finite and > 0") as e:
         origami.segment(times, angles, band=-1.0)
@@ -390,9 +390,9 @@ def test_bad_input_is_a_segment_error_naming_the_sample() -> None:
 
     seg = Segmenter(2)
     seg.push_batch(times[:5], angles[:5])
-    with pytest.raises(SegmentError, match=r"expected \(T,\) and \(T, 2\)"):
+    with pytest.raises(ValueError, match=r"expected \(T,\) and \(T, 2\)"):
         seg.push_batch(times[5:], np.zeros((5, 3)))
-    with pytest.raises(SegmentError, match=r"angles has shape \(3,\); expected \(2,\)"):
+    with pytest.raises(ValueError, match=r"angles has shape \(3,\); expected \(2,\)"):
         seg.push(0.5, [0.0, 0.0, 0.0])
     # A rejected batch leaves the state alone: the stream continues as if it had not been offered.
     with pytest.raises(SegmentError, match=r"sample 1: time 0.1 s is earlier"):

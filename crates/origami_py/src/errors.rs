@@ -129,7 +129,7 @@ impl ToPyErr for CoreSegmentError {
         let (setting, sample, hinge) = match &self {
             CoreSegmentError::InvalidSetting { setting, .. } => (Some(*setting), None, None),
             CoreSegmentError::UnknownPreset { .. } => (Some("preset"), None, None),
-            CoreSegmentError::Length { .. } => (None, None, None),
+            CoreSegmentError::Length { .. } => return PyValueError::new_err(self.to_string()),
             CoreSegmentError::TimeNotFinite { sample, .. }
             | CoreSegmentError::TimeBackwards { sample, .. } => (None, Some(*sample), None),
             CoreSegmentError::AngleInfinite { sample, hinge, .. } => (None, Some(*sample), Some(*hinge)),

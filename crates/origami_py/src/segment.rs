@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use origami_core::segment::{
     SegmentError as CoreSegmentError, SegmentSettings, Segmenter as CoreSegmenter, Step as CoreStep, PRESETS,
 };
-use pyo3::exceptions::PyRuntimeError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -55,8 +55,9 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
+/// A wrong shape is a `ValueError`, as in every other domain: it is a caller's mistake, not a segmenter state.
 fn shape_error(message: String) -> PyErr {
-    segment_error(message, None, None, None)
+    PyValueError::new_err(message)
 }
 
 /// `times` (T,) and `angles` (T, H) as float64 views, checked against each other (and `n_hinges`).

@@ -12,6 +12,7 @@ Units are SI and angles radians. A fold angle is 0 when flat, positive for a val
 
 from origami._core import (
     SEGMENT_PRESETS,
+    ControlError,
     FilterError,
     Kinematics,
     KinematicsError,
@@ -24,9 +25,11 @@ from origami._core import (
     PatternError,
     PatternWarning,
     PhysicsError,
+    PidBank,
     Segmenter,
     SegmentError,
     Simulation,
+    SmaActuators,
     Step,
     __version__,
     get_num_threads,
@@ -38,6 +41,7 @@ from origami.program import Program, ProgramError, ProgramStep
 
 __all__ = [
     "SEGMENT_PRESETS",
+    "ControlError",
     "FilterError",
     "Kinematics",
     "KinematicsError",
@@ -50,12 +54,14 @@ __all__ = [
     "PatternError",
     "PatternWarning",
     "PhysicsError",
+    "PidBank",
     "Program",
     "ProgramError",
     "ProgramStep",
     "SegmentError",
     "Segmenter",
     "Simulation",
+    "SmaActuators",
     "Step",
     "__version__",
     "bundled_patterns",

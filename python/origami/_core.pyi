@@ -361,3 +361,71 @@ class Segmenter:
     def push(self, t: float, angles: npt.ArrayLike) -> Step | None: ...
     def push_batch(self, times: npt.ArrayLike, angles: npt.ArrayLike) -> list[Step]: ...
     def reset(self) -> None: ...
+
+# Control (origami_core::control).
+
+__all__ += ["ControlError", "PidBank", "SmaActuators"]
+
+class ControlError(OrigamiError):
+    setting: str | None
+    hinge: int | None
+
+@final
+class PidBank:
+    def __new__(
+        cls,
+        kp: npt.ArrayLike,
+        ki: npt.ArrayLike,
+        kd: npt.ArrayLike,
+        *,
+        derivative_tau_s: npt.ArrayLike,
+        max_duty: npt.ArrayLike,
+    ) -> PidBank: ...
+    @property
+    def n_hinges(self) -> int: ...
+    def step(self, setpoint: npt.ArrayLike, measured: npt.ArrayLike, dt_s: float) -> _F64: ...
+    def start_from(self, hinge: int, duty: float) -> None: ...
+    def reset(self) -> None: ...
+    def set_gains(
+        self, hinge: int, *, kp: float, ki: float, kd: float, derivative_tau_s: float, max_duty: float
+    ) -> None: ...
+    def gains(self) -> dict[str, _F64]: ...
+    @property
+    def integral(self) -> _F64: ...
+    @property
+    def saturation(self) -> _I64: ...
+
+@final
+class SmaActuators:
+    def __new__(
+        cls,
+        n: int,
+        *,
+        ambient_c: float = 25.0,
+        heater_power_w: float = 1.0,
+        thermal_resistance_k_per_w: float = 100.0,
+        thermal_tau_s: float = 0.8,
+        austenite_start_c: float = 45.0,
+        austenite_finish_c: float = 75.0,
+        martensite_start_c: float = 55.0,
+        martensite_finish_c: float = 35.0,
+        stiffness_n_m_per_rad: float = 0.0025,
+        memory_angle_rad: float = ...,
+        strength: npt.ArrayLike | None = None,
+        supply_limit_w: float = ...,
+        supply_trip_s: float = 0.05,
+        supply_retry_s: float = 0.3,
+    ) -> SmaActuators: ...
+    @property
+    def n(self) -> int: ...
+    def step(self, duty: npt.ArrayLike, angles: npt.ArrayLike, dt_s: float) -> _F64: ...
+    @property
+    def temperature_c(self) -> _F64: ...
+    @property
+    def austenite(self) -> _F64: ...
+    @property
+    def delivered(self) -> _F64: ...
+    @property
+    def supply_on(self) -> bool: ...
+    @property
+    def supply_trips(self) -> int: ...

@@ -9,6 +9,8 @@
 //!   [`filter::OnePole`], [`filter::Median`]).
 //! - [`segment`]: [`segment::Segmenter`], the streaming demonstration segmenter (trigger, error band,
 //!   settling time) that turns a folding demonstration into folding steps.
+//! - [`control`]: [`control::PidBank`], the one-way PID per hinge that sets SMA heater duties, and
+//!   [`control::SmaBank`], the simulated robot's SMA actuators (thermal lag, hysteresis, shared supply).
 //! - [`math`]: the small geometry vocabulary both share.
 //!
 //! Units are SI (metres, radians). A fold angle is 0 when flat, positive for a valley, negative for a
@@ -30,6 +32,7 @@
 
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod filter;
 pub mod kinematics;
 pub mod math;

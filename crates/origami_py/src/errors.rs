@@ -1,5 +1,6 @@
 //! The exception tree under `OrigamiError`, and the one exhaustive mapping from core errors to it.
 
+use origami_core::control::ControlError as CoreControlError;
 use origami_core::filter::FilterError as CoreFilterError;
 use origami_core::kinematics::KinematicsError as CoreKinematicsError;
 use origami_core::pattern::PatternError as CorePatternError;
@@ -44,6 +45,12 @@ create_exception!(
     SegmentError,
     OrigamiError,
     "The segmenter was given bad settings or bad input. `setting` names the bad setting; `sample` (the row, or the stream index for `push`) and `hinge` the bad input (each None when it does not apply)."
+);
+create_exception!(
+    origami,
+    ControlError,
+    OrigamiError,
+    "A controller or actuator model was given a bad setting or a non-finite sample. `setting` names the bad setting and `hinge` the bad sample's hinge (each None when it does not apply)."
 );
 create_exception!(
     origami,
@@ -138,6 +145,24 @@ impl ToPyErr for CoreSegmentError {
     }
 }
 
+impl ToPyErr for CoreControlError {
+    fn to_py(self) -> PyErr {
+        let (setting, hinge) = match &self {
+            CoreControlError::InvalidSetting { setting, .. } => (Some(*setting), None),
+            CoreControlError::NonFinite { hinge, .. } => (None, Some(*hinge)),
+            CoreControlError::Length { .. } => return PyValueError::new_err(self.to_string()),
+        };
+        let err = ControlError::new_err(self.to_string());
+        Python::attach(|py| {
+            let value = err.value(py);
+            // Attributes are a convenience: failing to set them must not hide the error itself.
+            let _ = value.setattr("setting", setting);
+            let _ = value.setattr("hinge", hinge);
+        });
+        err
+    }
+}
+
 /// A `SegmentError` with its `setting`, `sample` and `hinge` attributes (None where they do not apply).
 pub fn segment_error(
     message: String,
@@ -164,6 +189,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FilterError", py.get_type::<FilterError>())?;
     m.add("PhysicsError", py.get_type::<PhysicsError>())?;
     m.add("SegmentError", py.get_type::<SegmentError>())?;
+    m.add("ControlError", py.get_type::<ControlError>())?;
     m.add("OrigamiWarning", py.get_type::<OrigamiWarning>())?;
     m.add("PatternWarning", py.get_type::<PatternWarning>())?;
     Ok(())

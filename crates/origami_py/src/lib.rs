@@ -1,5 +1,6 @@
 //! `origami._core`: the Python bindings of `origami_core`. This file only registers the domains.
 
+mod control;
 mod errors;
 mod filter;
 mod json;
@@ -22,5 +23,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     filter::register(m)?;
     physics::register(m)?;
     segment::register(m)?;
+    control::register(m)?;
     Ok(())
 }

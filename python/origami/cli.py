@@ -1,5 +1,6 @@
 """The ``origami`` command line: ``origami fold``, ``info``, sensing (``calibrate``, ``sim-device``,
-``reconstruct``, ``export-recording``) and teaching by demonstration (``segment``, ``program ...``)."""
+``reconstruct``, ``export-recording``), teaching by demonstration (``segment``, ``program ...``) and
+closed-loop control (``sim-robot``, ``run``, ``tune``, ``demo``)."""
 
 from __future__ import annotations
 
@@ -161,6 +162,162 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
             f"{s.errors} ERR, {s.watchdog_trips} watchdog trip(s)"
         )
     return 0
+
+
+def _cmd_sim_robot(args: argparse.Namespace) -> int:
+    import signal
+    import time
+
+    from origami.simrobot import SimulatedRobot
+
+    robot = SimulatedRobot(
+        args.pattern,
+        seed=args.seed,
+        link_path=args.link,
+        supply_limit_w=args.supply_limit_w,
+        physics_hz=args.physics_hz,
+    )
+    if args.write_calibration:
+        from origami.calibration import CalibrationDB
+
+        db = CalibrationDB.load(args.write_calibration)
+        for ch, cal in robot.true_calibration().devices["sim"].items():
+            db.set("sim", ch, cal)
+        db.save(args.write_calibration)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        if not args.quiet:
+            print(f"port      {robot.port_path}")
+            print(f"link      {robot.link_path}")
+            supply = (
+                "one per heater"
+                if args.supply_limit_w == float("inf")
+                else f"shared, {args.supply_limit_w:g} W"
+            )
+            print(
+                f"robot     {args.pattern}: {robot.robot.actuated_hinges.size} SMA hinges, supply {supply}; "
+                "Ctrl-C stops"
+            )
+        sys.stdout.flush()
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        robot.close()
+        if not args.quiet:
+            s = robot.stats
+            print(
+                f"stats     {s.frames_sent} frames, {s.commands} commands OK, {s.errors} ERR, "
+                f"{s.watchdog_trips} watchdog trip(s)"
+            )
+    return 0
+
+
+def _limits(args: argparse.Namespace) -> Any:
+    from origami.controller import SafetyLimits
+
+    return SafetyLimits(max_duty=args.max_duty)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from origami.calibration import CalibrationDB
+    from origami.demo import play, summary
+    from origami.program import Program
+
+    program = Program.load(args.program)
+    pat, name = _pattern_for(args.pattern, program.pattern_name, "the program")
+    result, rec, plot = play(
+        program,
+        args.port,
+        pattern=pat,
+        pattern_name=name,
+        calibration=CalibrationDB.load(args.calibration),
+        device=args.device,
+        out_dir=args.out,
+        stem=Path(args.program).stem,
+        viewer=not args.headless,
+        limits=_limits(args),
+        zmq_url=args.zmq_url,
+    )
+    print(summary(result, program))
+    print(f"wrote     {rec}" + (f", {plot}" if plot else ""))
+    return 0 if result.ok else 1
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from origami.demo import demo, summary
+
+    extra = [] if args.supply_limit_w is None else ["--supply-limit-w", str(args.supply_limit_w)]
+    result, program, out = demo(args.pattern, headless=args.headless, out_dir=args.out, sim_args=extra)
+    print(summary(result, program))
+    print(f"wrote     {out / 'demo.jsonl'}, {out / 'demo.png'}")
+    return 0 if result.ok else 1
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    import math
+    import time
+
+    from origami.calibration import CalibrationDB
+    from origami.controller import Controller
+    from origami.program import Program, ProgramStep, hinge_checksum
+    from origami.reader import SerialReader
+    from origami.tune import propose_gains, step_test
+
+    pat = load_pattern(args.pattern)
+    cal = CalibrationDB.load(args.calibration)
+    reader = SerialReader(args.port, reconnect=False)
+    try:
+        if not reader.wait_connected(5.0):
+            raise OrigamiError(f"cannot open {args.port}")
+        reader.info()
+        resp = step_test(
+            reader, pat, cal, args.device, args.hinge, duty=args.duty, duration_s=args.duration_s
+        )
+        g = propose_gains(resp.gain_rad, resp.tau_s, resp.dead_s, max_duty=args.max_duty)
+        print(
+            f"step      hinge {args.hinge}, duty {args.duty:g}: "
+            f"K {math.degrees(resp.gain_rad):.1f} deg/duty, "
+            f"tau {resp.tau_s:.2f} s, dead time {resp.dead_s:.2f} s"
+        )
+        print(
+            f"gains     kp {g.kp:g}  ki {g.ki:g}  kd {g.kd:g}  "
+            f"(derivative_tau_s {g.derivative_tau_s:g}, max_duty {g.max_duty:g})"
+        )
+        time.sleep(args.cool_s)  # let the hinge cool back flat before the check
+        targets: list[float | None] = [None] * pat.n_hinges
+        targets[args.hinge] = args.check_deg
+        program = Program(
+            Path(args.pattern).name.removesuffix(".fold"),
+            pat.n_hinges,
+            hinge_checksum(pat),
+            [ProgramStep(targets, [args.hinge], 5.0, 1.0, 25.0)],
+        )
+        gains = [g] * pat.n_hinges
+        result = Controller(reader, pat, cal, args.device, gains=gains).run(program)
+        print(result.table())
+        print(f"check     {result.status}: {result.message}")
+        if args.write:
+            import json
+
+            entry = {
+                "kp": g.kp,
+                "ki": g.ki,
+                "kd": g.kd,
+                "derivative_tau_s": g.derivative_tau_s,
+                "max_duty": g.max_duty,
+            }
+            Path(args.write).write_text(
+                json.dumps(
+                    {"gains": [entry if h == args.hinge else None for h in range(pat.n_hinges)]}, indent=1
+                )
+                + "\n"
+            )
+            print(f'wrote     {args.write} (a program\'s "controller" object)')
+    finally:
+        reader.close()
+    return 0 if result.ok else 1
 
 
 def _cmd_reconstruct(args: argparse.Namespace) -> int:
@@ -564,6 +721,71 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("-o", "--out", required=True, help="output .fold file")
     export.add_argument("--nan", choices=["error", "previous", "zero"], default="error")
     export.set_defaults(run=_cmd_export_recording)
+
+    robot = sub.add_parser(
+        "sim-robot", help="serve a simulated SMA robot (physics, actuators, sensors) on a pty"
+    )
+    robot.add_argument("--pattern", default="tetra4", help="pattern of the robot (default tetra4)")
+    robot.add_argument("--link", help="stable symlink to the pty (default: a temporary directory)")
+    robot.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and fabrication spread")
+    robot.add_argument(
+        "--physics-hz", type=float, default=200.0, help="physics frames per second (default 200)"
+    )
+    robot.add_argument(
+        "--supply-limit-w",
+        type=float,
+        default=float("inf"),
+        help="every heater on one supply of this many watts (default: one supply per heater)",
+    )
+    robot.add_argument(
+        "--write-calibration", metavar="DB", help="store the sensors' true calibration (device 'sim')"
+    )
+    robot.add_argument("--quiet", action="store_true", help="print nothing")
+    robot.set_defaults(run=_cmd_sim_robot)
+
+    def control_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--headless", action="store_true", help="no live meshcat view")
+        p.add_argument("--out", default=".", help="directory for the recording and the plot (default .)")
+        p.add_argument(
+            "--max-duty", type=float, default=0.6, help="safety limit on every heater's duty (default 0.6)"
+        )
+        p.add_argument("--zmq-url", help="use a running meshcat server instead of starting one")
+
+    run = sub.add_parser(
+        "run", help="play a folding program on a robot (closed loop), recording and plotting it"
+    )
+    run.add_argument("program", help="program JSON (origami segment / origami program)")
+    run.add_argument("--port", required=True, help="serial port (path or pyserial URL)")
+    run.add_argument("--calibration", required=True, metavar="DB", help="calibration database")
+    run.add_argument("--device", default="sim", help="device name in the database (default sim)")
+    run.add_argument("--pattern", help="the robot's pattern (default: the one the program names)")
+    control_options(run)
+    run.set_defaults(run=_cmd_run)
+
+    dem = sub.add_parser("demo", help="the paper's closed-loop experiments on the simulated robot")
+    dem.add_argument("--pattern", default="tetra4", help="tetra4 (Fig. 12, 13) or dual_tetra (Fig. 14)")
+    dem.add_argument("--headless", action="store_true", help="no live meshcat view (scripts and CI)")
+    dem.add_argument("--out", help="directory for demo.jsonl and demo.png (default: a new temporary one)")
+    dem.add_argument("--supply-limit-w", type=float, help="share one heater supply of this many watts")
+    dem.set_defaults(run=_cmd_demo)
+
+    tune = sub.add_parser("tune", help="step-test a hinge on the device, propose PID gains and check them")
+    tune.add_argument("--port", required=True)
+    tune.add_argument("--pattern", required=True)
+    tune.add_argument("--calibration", required=True, metavar="DB")
+    tune.add_argument("--device", default="sim")
+    tune.add_argument("--hinge", type=int, default=0)
+    tune.add_argument("--duty", type=float, default=0.3, help="duty of the step (default 0.3)")
+    tune.add_argument("--duration-s", type=float, default=8.0, help="length of the step test (default 8 s)")
+    tune.add_argument(
+        "--cool-s", type=float, default=5.0, help="wait before the closed-loop check (default 5 s)"
+    )
+    tune.add_argument(
+        "--check-deg", type=float, default=60.0, help="target of the closed-loop check (default 60)"
+    )
+    tune.add_argument("--max-duty", type=float, default=0.6)
+    tune.add_argument("--write", metavar="FILE", help="write the gains as a program's controller object")
+    tune.set_defaults(run=_cmd_tune)
 
     _segment_parser(sub)
     _program_parser(sub)

@@ -139,6 +139,10 @@ class Program:
         The pose the demonstration started from, deg.
     source : dict
         Free-form provenance (the recording, its sample count and duration).
+    controller : dict or None
+        Controller settings for playing it (``origami run``, ``docs/control.md``): ``"gains"``, a list with
+        one entry per hinge, each null or ``{"kp": ..., "ki": ..., "kd": ...}`` (duty per rad, per rad s,
+        s per rad), optionally ``"derivative_tau_s"`` and ``"max_duty"``.
     """
 
     pattern_name: str
@@ -148,6 +152,7 @@ class Program:
     segmenter: dict[str, Any] | None = None
     start_deg: list[float | None] | None = None
     source: dict[str, Any] = field(default_factory=dict)
+    controller: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------------------------------------------
     # From the segmenter
@@ -267,6 +272,8 @@ class Program:
             else [None if x is None else _round(x) for x in self.start_deg],
             "steps": [s.to_dict() for s in self.steps],
         }
+        if self.controller is not None:
+            d["controller"] = self.controller
         return d
 
     def dumps(self) -> str:
@@ -319,6 +326,22 @@ class Program:
             start = _angles(start, h, "start_deg")
         steps_raw = _field(d, "steps", list, "")
         steps = [_step(s, h, f"steps[{k}]") for k, s in enumerate(steps_raw)]
+        controller = d.get("controller")
+        if controller is not None:
+            _need(isinstance(controller, dict), "controller", "must be an object or null")
+            gains = controller.get("gains")
+            if gains is not None:
+                _need(
+                    isinstance(gains, list) and len(gains) == h, "controller.gains", f"must be a list of {h}"
+                )
+                for k, g in enumerate(gains):
+                    if g is None:
+                        continue
+                    where = f"controller.gains[{k}]"
+                    _need(isinstance(g, dict), where, "must be an object or null")
+                    for key in ("kp", "ki", "kd"):
+                        v = _field(g, key, float, where)
+                        _need(v >= 0, f"{where}.{key}", f"must be >= 0, found {v}")
         return cls(
             pattern_name=name,
             n_hinges=h,
@@ -327,6 +350,7 @@ class Program:
             segmenter=segmenter,
             start_deg=start,
             source=source,
+            controller=controller,
         )
 
     @classmethod

@@ -184,6 +184,9 @@ class SerialReader:
         self._reply_count = 0
         self._reply_cond = threading.Condition()
         self._stream_command: bytes | None = None
+        self.error_replies = 0
+        """``ERR`` replies received (to any command, including ones sent with :meth:`write`)."""
+        self.last_error_reply: protocol.Reply | None = None
         self._closed = threading.Event()
         self._connected = threading.Event()
         self._thread: threading.Thread | None = None
@@ -466,6 +469,9 @@ class SerialReader:
             self._deliver(item)
         elif isinstance(item, protocol.Reply):
             self.stats.replies += 1
+            if not item.ok:
+                self.error_replies += 1
+                self.last_error_reply = item
             with self._reply_cond:
                 self._reply_count += 1
                 self._replies.append((self._reply_count, item))

@@ -50,6 +50,21 @@ def _floats(name: str, values: npt.ArrayLike | None, n: int) -> list[float | Non
     return [float(v) if math.isfinite(v) else None for v in a.tolist()]
 
 
+def _json_safe(value: Any) -> Any:
+    """``value`` with numpy types made plain and non-finite floats made None."""
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_json_safe(v) for v in (value.tolist() if isinstance(value, np.ndarray) else value)]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
 class Recorder:
     """Writes a recording as frames arrive (see the module docstring for format and durability).
 
@@ -160,6 +175,7 @@ class Recorder:
         angles_rad: npt.ArrayLike | None = None,
         flags: npt.ArrayLike | None = None,
         seq: int | None = None,
+        control: dict[str, Any] | None = None,
     ) -> int:
         """Appends one frame and returns its sequence number (default: one more than the last).
 
@@ -171,6 +187,9 @@ class Recorder:
             Per channel; ``filtered_ohm`` None writes nulls.
         angles_rad : (H,) float64, rad, optional
         flags : (H,) int or bool, optional (default all 0)
+        control : dict, optional
+            A closed-loop run's state at this frame (``docs/control.md``), written as the frame's
+            ``"control"`` object (JSON-serialisable, non-finite numbers as null).
 
         Raises
         ------
@@ -204,6 +223,8 @@ class Recorder:
             "angles_rad": _floats("angles_rad", angles_rad, h),
             "flags": flag_list,
         }
+        if control is not None:
+            frame["control"] = _json_safe(control)
         line = json.dumps(frame, allow_nan=False, separators=(",", ":")) + "\n"
         self._write_bytes(line.encode("utf-8"))
         self._maybe_sync()
@@ -238,6 +259,8 @@ class Recording:
     raw_ohm, filtered_ohm : (N, C) float64, ohm (NaN for null)
     angles_rad : (N, H) float64, rad (NaN for null)
     flags : (N, H) int64
+    control : list of dict or None
+        Each frame's ``"control"`` object (closed-loop runs, ``docs/control.md``), None where absent.
     truncated : bool
         The last line was incomplete (the writer stopped mid-frame) and was left out.
     truncated_line : int or None
@@ -254,6 +277,7 @@ class Recording:
     truncated: bool = False
     truncated_line: int | None = None
     path: Path | None = field(default=None, repr=False)
+    control: list[dict[str, Any] | None] = field(default_factory=list, repr=False)
 
     @property
     def channels(self) -> list[int]:
@@ -352,6 +376,7 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         truncated=truncated,
         truncated_line=truncated_line,
         path=path,
+        control=[f.get("control") for f in frames],
     )
 
 

@@ -393,8 +393,24 @@ class SimulatedSheet:
                 plugged = self._master is not None
                 if plugged:
                     self._step()
+                else:
+                    self._unplugged()
             if not plugged:
                 self._stop.wait(0.005)
+
+    def _unplugged(self) -> None:
+        """Runs every 5 ms while the pty is closed (a subclass with physics keeps it going here)."""
+
+    def _advance(self, now: float) -> None:
+        """Runs once per loop pass before a frame may be sent; ``now`` is ``time.monotonic()``."""
+
+    def _frame_angles(self) -> np.ndarray:
+        """(H,) rad: the true hinge angles the next frame scans."""
+        return self.motion.angles(self.motion_time_s())
+
+    def _scan(self, angles: np.ndarray) -> np.ndarray:
+        """The channel values of one frame at ``angles`` (a subclass may inject sensor faults here)."""
+        return self.model.scan(angles)
 
     def _step(self) -> None:
         """One pass of the loop with the pty open: wait for input or the next frame, at most 5 ms."""
@@ -416,6 +432,7 @@ class SimulatedSheet:
             pass  # the slave side went away; keep serving until unplugged or closed
         now = time.monotonic()
         self._check_watchdog(now)
+        self._advance(now)
         if self._rate_hz and now >= self._next_frame_s:
             self._emit_frame()
             period = 1.0 / self._rate_hz
@@ -438,8 +455,8 @@ class SimulatedSheet:
     def _emit_frame(self) -> None:
         seq = self._seq
         self._seq = (self._seq + 1) % protocol.SEQ_MODULUS
-        angles = self.motion.angles(self.motion_time_s())
-        values = self.model.scan(angles)
+        angles = self._frame_angles()
+        values = self._scan(angles)
         if len(self._tx) > _TX_RING_BYTES:
             self.stats.frames_dropped += 1  # the board drops it; the host sees a gap
             return

@@ -431,6 +431,9 @@ class _Run:
         self.pinned_from = np.zeros(n)
         self.event: str | None = None
         self.initial_errors = ctl.reader.error_replies
+        rest = ctl.pattern.hinge_rest_angle[ctl.hinges]
+        self.rest = np.where(np.isnan(rest), 0.0, rest)
+        self.target_rad = np.full(n, np.nan)
         self.last_event_s = self.t_start
         self.watchdog_trips = 0
 
@@ -457,10 +460,15 @@ class _Run:
         self.window = []
         self.pinned_s[:] = 0.0
         if k < len(self.program.steps):
-            rad, mask, *_ = self.targets()
-            for i in np.flatnonzero(mask & np.isnan(ctl.setpoint_rad)):
+            rad, mask, tol, *_ = self.targets()
+            # A target at the spring's rest angle is reached by switching the heater off: the spring alone
+            # returns the hinge, so its PID is idle rather than fighting its own integral down.
+            spring = mask & (rad <= self.rest + tol)
+            self.target_rad = np.where(mask, rad, self.target_rad)
+            setpoint = np.where(spring, np.nan, np.where(mask, rad, ctl.setpoint_rad))
+            for i in np.flatnonzero(~np.isnan(setpoint) & np.isnan(ctl.setpoint_rad)):
                 ctl.pid.start_from(int(i), float(ctl.duty[i]))  # bumpless: from what is applied now
-            ctl.setpoint_rad = np.where(mask, rad, ctl.setpoint_rad)
+            ctl.setpoint_rad = setpoint
             self.note(f"step {k} start")
 
     # -- the loop --------------------------------------------------------------------------------------
@@ -559,12 +567,23 @@ class _Run:
             reply = reader.last_error_reply
             raise ControlAbort("board", f"the board rejected a command: {reply}", self.step)
         for ev in list(reader.events)[-4:]:
+            if ev.time_s <= self.last_event_s:
+                continue
+            self.last_event_s = ev.time_s
             be = ev.board_event
-            if ev.kind == "board" and be is not None and be.name == "WATCHDOG" and ev.time_s > self.t_start:
-                raise ControlAbort(
-                    "board", "the board's heater watchdog fired: the loop fell behind", self.step
-                )
-            if ev.kind == "disconnect" and ev.time_s > self.t_start:
+            if ev.kind == "board" and be is not None and be.name == "WATCHDOG":
+                # The board turned the heaters off because commands stopped for a moment (a stalled host);
+                # the next DUTY turns them on again. Repeated trips mean the loop cannot keep up.
+                self.watchdog_trips += 1
+                self.note(f"board watchdog fired ({self.watchdog_trips})")
+                if self.watchdog_trips >= MAX_WATCHDOG_TRIPS:
+                    raise ControlAbort(
+                        "board",
+                        f"the board's heater watchdog fired {self.watchdog_trips} times: "
+                        "the loop cannot keep up",
+                        self.step,
+                    )
+            if ev.kind == "disconnect":
                 raise ControlAbort("serial", f"serial link lost: {ev.detail}", self.step)
 
     def sequence(self, y: np.ndarray, now: float, dt: float) -> bool:
@@ -628,7 +647,7 @@ class _Run:
             pinned = (
                 mask[i]
                 and abs(err[i]) > tol
-                and ((sat[i] == 1 and err[i] < 0) or (sat[i] == -1 and err[i] > 0))
+                and ((sat[i] == 1 and err[i] < 0) or (sat[i] in (-1, 2) and err[i] > 0))
             )
             if not pinned:
                 self.pinned_s[i] = 0.0
@@ -713,7 +732,7 @@ class _Run:
         ctl = self.ctl
         h = self.program.n_hinges
         setpoint = np.full(h, np.nan)
-        setpoint[ctl.hinges] = ctl.setpoint_rad
+        setpoint[ctl.hinges] = self.target_rad
         duty = np.zeros(h)
         duty[ctl.hinges] = ctl.duty
         temp = np.full(h, np.nan)

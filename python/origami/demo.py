@@ -66,7 +66,7 @@ def demo_program(pattern: Pattern, name: str) -> Program:
             (flat, [a], "flat"),
             ([tet, tet, tet], [a, b, c], "Fig. 12b: all three to 110 deg, the tetrahedron"),
             (flat, [a, b, c], "flat"),
-            ([0.0, 0.0, 90.0], [c], "Fig. 13 step 1: hinge 3"),
+            ([None, None, 90.0], [c], "Fig. 13 step 1: hinge 3"),
             ([60.0, 60.0, 90.0], [a, b], "Fig. 13 step 2: hinges 1 and 2 together"),
             ([tet, 60.0, 90.0], [a], "Fig. 13 step 3: hinge 1"),
             ([tet, tet, 90.0], [b], "Fig. 13 step 4: hinge 2"),

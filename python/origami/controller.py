@@ -65,7 +65,7 @@ DEFAULT_GAINS = Gains()
 """Gains that settle the simulated tetra4 in about 3 s (``origami tune`` proposes them per hinge)."""
 
 STALL_S = 6.0
-"""A hinge pinned at full duty below its target, or off above it, that moved less than 1 deg in this long
+"""A hinge pinned at full duty below its target, or off above it, that moved less than 3 deg in this long
 cannot reach its target: the run aborts rather than wait for the step's timeout."""
 
 
@@ -319,7 +319,8 @@ class Controller:
             back, so it cannot go further), or a target on a hinge without an actuator that differs from its
             rest angle.
         """
-        program.validate(self.pattern)
+        if program.n_hinges != self.pattern.n_hinges:
+            program.validate(self.pattern)  # names the mismatch
         rest = np.degrees(self.pattern.hinge_rest_angle)
         rest = np.where(np.isnan(rest), 0.0, rest)
         actuated = set(self.hinges.tolist())
@@ -346,6 +347,7 @@ class Controller:
                         k,
                         h,
                     )
+        program.validate(self.pattern)
 
     # -- the loop ---------------------------------------------------------------------------------------
 
@@ -655,7 +657,7 @@ class _Run:
             if self.pinned_s[i] == 0.0:
                 self.pinned_from[i] = y[i]
             self.pinned_s[i] += dt
-            if abs(y[i] - self.pinned_from[i]) > math.radians(1.0):
+            if abs(y[i] - self.pinned_from[i]) > math.radians(3.0):  # beyond the filtered noise
                 self.pinned_s[i] = 0.0
             elif self.pinned_s[i] >= STALL_S:
                 h = int(ctl.hinges[i])

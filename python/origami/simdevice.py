@@ -397,6 +397,8 @@ class SimulatedSheet:
                     self._unplugged()
             if not plugged:
                 self._stop.wait(0.005)
+            else:
+                time.sleep(0)  # let a thread waiting for the lock (unplug, a fault) have it
 
     def _unplugged(self) -> None:
         """Runs every 5 ms while the pty is closed (a subclass with physics keeps it going here)."""

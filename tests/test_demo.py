@@ -29,7 +29,10 @@ def test_demo_headless_reaches_every_paper_target(tmp_path):
     steps = np.array([-1 if c is None or c.get("step") is None else c["step"] for c in rec.control])
     for k in (0, 2, 4, 5, 6, 7, 8):
         idx = np.flatnonzero(steps == k)
-        sp = np.array([v if v is not None else np.nan for v in rec.control[idx[-1]]["setpoint_rad"]], float)
-        tail = rec.t_s[idx] >= rec.t_s[idx[-1]] - 1.0
+        targets = rec.header["metadata"]["program"]["steps"][k]["targets_deg"]  # this step's own targets
+        sp = np.radians([np.nan if v is None else v for v in targets])
+        held = rec.control[idx[-1]]["settled_s"]  # the settle window the sequencer counted
+        assert held >= 0.95
+        tail = rec.t_s[idx] >= rec.t_s[idx[-1]] - held
         err = np.degrees(np.abs(rec.angles_rad[idx][tail] - sp))
         assert np.nanmax(err) <= 5.0, (k, np.nanmax(err))

@@ -55,6 +55,10 @@ ambient at full duty with a 0.8 s time constant, transformation temperatures of 
 hysteresis, and an austenite torsional stiffness of 2.5e-3 N m/rad toward a memorised 180 deg."""
 
 
+TABLE_CLEARANCE_M = 1e-5
+"""Gap between the flat sheet's underside and the table, m."""
+
+
 class RobotModel:
     """A robot of ``pattern``: physics, SMA actuators and bend sensors, stepped in fixed frames.
 
@@ -133,7 +137,15 @@ class RobotModel:
         self.supply_limit_w = float(supply_limit_w)
         self.dt_s = 1.0 / physics_hz
         start = np.zeros(pattern.n_hinges) if initial_angles is None else np.asarray(initial_angles, float)
-        self.sim = Simulation(pattern, frame_dt_s=self.dt_s, substeps=substeps, initial_angles=start)
+        # The robot lies on a table (a ground plane just under its tiles), as in the paper's experiments: a
+        # module that waits is carried by the table instead of hanging from its neighbour.
+        self.sim = Simulation(
+            pattern,
+            frame_dt_s=self.dt_s,
+            substeps=substeps,
+            initial_angles=start,
+            ground_z_m=-(TABLE_CLEARANCE_M + 0.5 * float(np.nanmax(pattern.face_thickness, initial=1.5e-3))),
+        )
         self.sensors = SensorModel(pattern.hinge_sensor, seed=seed, **(sensor or {}))
         self.n_heater_channels = int(self.heater_channels.max(initial=-1)) + 1
         self.duty = np.zeros(self.n_heater_channels)

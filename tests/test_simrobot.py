@@ -17,7 +17,7 @@ import pytest
 
 import origami
 from origami import protocol
-from origami.controller import ControlAbort, Controller
+from origami.controller import ControlAbort, Controller, SafetyLimits
 from origami.program import Program, ProgramStep, hinge_checksum
 from origami.reader import SerialReader
 from origami.recording import Recorder, read_recording
@@ -41,7 +41,16 @@ class Rig:
         self.reader.info()
         self.path = tmp / "run.jsonl"
         self.recorder = Recorder.for_pattern(self.path, PAT, "tetra4")
-        self.ctl = Controller(self.reader, PAT, self.robot.true_calibration(), "sim", recorder=self.recorder)
+        # The robot shares this process (and its GIL) with the controller; on a loaded CI machine a frame can
+        # be late by more than the default 0.25 s, which is a sensor loss for a real board but not here.
+        self.ctl = Controller(
+            self.reader,
+            PAT,
+            self.robot.true_calibration(),
+            "sim",
+            recorder=self.recorder,
+            limits=SafetyLimits(sensor_timeout_s=1.0),
+        )
 
     def run(self, prog: Program) -> origami.controller.RunResult:
         try:

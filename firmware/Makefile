@@ -4,6 +4,7 @@
 #   make MUXES=4 HEATERS=12   other board configurations (see src/config.h)
 #   make flash PORT=/dev/ttyACM0
 #   make host-check           the pure protocol logic built for this machine (for tests/test_firmware.py)
+#   make guard-check          host unit tests of the heater watchdog and duty limit (for tests/test_firmware.py)
 #   make sim-board            the firmware runner on simavr (needs libsimavr-dev; for tests/test_firmware.py)
 #
 # Needs Debian's gcc-avr, avr-libc and binutils-avr (avrdude for `make flash`).
@@ -33,11 +34,12 @@ HEX      := $(BUILD)/origami_board.hex
 
 HOST_CFLAGS := -std=c11 -O1 -g -Wall -Wextra -Werror -Wconversion -Wno-sign-conversion
 HOST_CHECK  := $(BUILD)/host_check
+GUARD_CHECK := $(BUILD)/guard_check
 SIMAVR_CFLAGS ?= -I/usr/include/simavr
 SIMAVR_LIBS   ?= -lsimavr
 SIM_BOARD   := $(BUILD)/sim_board
 
-.PHONY: all size flash host-check sim-board clean FORCE
+.PHONY: all size flash host-check guard-check sim-board clean FORCE
 
 all: $(HEX) size
 
@@ -67,6 +69,13 @@ host-check: $(HOST_CHECK)
 
 $(HOST_CHECK): test/host_check.c src/proto.c src/proto.h | $(BUILD)
 	$(HOST_CC) $(HOST_CFLAGS) $(HOST_SANITIZE) -Isrc -o $@ test/host_check.c src/proto.c
+
+guard-check: $(GUARD_CHECK)
+
+# config.h's defaults (12 heaters, 16 MHz) without the AVR toolchain's -D flags: the logic is the board's.
+$(GUARD_CHECK): test/guard_check.c src/heater_guard.c src/heater_guard.h src/proto.c src/proto.h src/config.h \
+                | $(BUILD)
+	$(HOST_CC) $(HOST_CFLAGS) $(HOST_SANITIZE) -Isrc -o $@ test/guard_check.c src/heater_guard.c src/proto.c
 
 sim-board: $(SIM_BOARD)
 

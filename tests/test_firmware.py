@@ -3,7 +3,8 @@
 The AVR build needs Debian's gcc-avr, avr-libc and binutils-avr. Without them the build test skips locally and
 fails in CI (the ``CI`` environment variable), where the firmware must build. The agreement tests compile the
 firmware's AVR-free half (src/proto.c) with the host gcc into a small driver (test/host_check.c) and compare
-it with the Python codec byte for byte. When simavr is installed (libsimavr-dev), the whole firmware also runs
+it with the Python codec byte for byte. The heaters' safety logic (src/heater_guard.c) has host unit tests in
+plain C (test/guard_check.c), run here. When simavr is installed (libsimavr-dev), the whole firmware also runs
 on a simulated ATmega2560 (test/sim_board.c); those tests skip without it.
 """
 
@@ -183,6 +184,23 @@ def host_check(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Callable[[s
         status = proc.wait(timeout=10)
         stdout.close()
     assert status == 0, f"host_check exited with {status}"
+
+
+def test_c_heater_guard_unit_tests(tmp_path: Path) -> None:
+    """The heater watchdog and duty limit (src/heater_guard.c, with the real parser in front) pass their host
+    unit tests (test/guard_check.c): off without commands, refreshed by every line that passes its checksum,
+    the WDT timeout, the clock's wrap, the duty clamp and its PWM compare value."""
+    if shutil.which("gcc") is None or shutil.which("make") is None:
+        pytest.skip("the host C compiler (gcc) or make is missing")
+    make(f"BUILD={tmp_path}", f"HOST_SANITIZE={sanitizer_flags(tmp_path)}", "guard-check")
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=0:abort_on_error=1")
+    run = subprocess.run(
+        [str(tmp_path / "guard_check")], capture_output=True, text=True, timeout=60, env=env, check=False
+    )
+    assert run.returncode == 0, f"guard_check exited with {run.returncode}:\n{run.stdout}\n{run.stderr}"
+    summary = run.stdout.splitlines()[-1]
+    checks = int(summary.split()[1])
+    assert summary == f"guard_check: {checks} checks, 0 failed" and checks >= 90, run.stdout
 
 
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -3,6 +3,7 @@
 #include <avr/io.h>
 
 #include "config.h"
+#include "heater_guard.h"
 
 /*
  * Heater channel -> pin. Ordered by Arduino pin number, except D13 last: it also drives the on-board LED and
@@ -31,8 +32,6 @@ static const heater_pin pins[12] = {
     {&OCR1C, &TCCR1A, COM1C1, &DDRB, PB7}, /* 11: D13 (LED) */
 };
 
-static uint16_t duty[HEATER_COUNT];
-
 /* Fast PWM with TOP in ICRn (mode 14): the period is exact, and OCRnx updates take effect at period end. */
 #define START_TIMER(n)                                                                                       \
     do {                                                                                                     \
@@ -55,7 +54,6 @@ void heaters_init(void) {
 
 void heaters_set(uint8_t channel, uint16_t permille) {
     const heater_pin *p = &pins[channel];
-    duty[channel] = permille;
     if (permille == 0) {
         /* OCR = 0 would still give a one-tick pulse per period; disconnecting the pin gives a true zero. */
         *p->tccra &= (uint8_t)~_BV(p->com_bit);
@@ -63,8 +61,7 @@ void heaters_set(uint8_t channel, uint16_t permille) {
         return;
     }
     /* High for OCR + 1 of TOP + 1 ticks; 1000 per-mille gives OCR = TOP, which fast PWM holds high. */
-    uint32_t high_ticks = ((uint32_t)PWM_TOP + 1u) * permille / 1000u;
-    *p->ocr = (uint16_t)(high_ticks > 0 ? high_ticks - 1u : 0u);
+    *p->ocr = guard_compare_value(permille, PWM_TOP);
     *p->tccra |= (uint8_t)_BV(p->com_bit);
 }
 
@@ -72,13 +69,4 @@ void heaters_all_off(void) {
     for (uint8_t ch = 0; ch < HEATER_COUNT; ch++) {
         heaters_set(ch, 0);
     }
-}
-
-bool heaters_any_on(void) {
-    for (uint8_t ch = 0; ch < HEATER_COUNT; ch++) {
-        if (duty[ch] != 0) {
-            return true;
-        }
-    }
-    return false;
 }

@@ -14,6 +14,7 @@
 
 #include "clock.h"
 #include "config.h"
+#include "heater_guard.h"
 #include "heaters.h"
 #include "proto.h"
 #include "scan.h"
@@ -40,8 +41,7 @@ static uint32_t values[CHANNEL_COUNT];
 static char frame_buf[PROTO_FRAME_MAX_LEN];
 
 static uint16_t max_rate_hz;
-static uint16_t watchdog_ms = WATCHDOG_DEFAULT_MS;
-static uint32_t last_command_us;
+static heater_guard guard;
 
 static bool streaming;
 static uint16_t stream_rate_hz;
@@ -111,7 +111,7 @@ static proto_err execute(proto_cmd *cmd) {
         proto_line_u32(&line, CHANNEL_COUNT);
         proto_line_u32(&line, HEATER_COUNT);
         proto_line_u32(&line, max_rate_hz);
-        proto_line_u32(&line, watchdog_ms);
+        proto_line_u32(&line, guard.watchdog_ms);
         proto_line_u32(&line, MUX_SETTLE_US);
         break;
     case PROTO_CMD_DUTY:
@@ -120,11 +120,13 @@ static proto_err execute(proto_cmd *cmd) {
             cmd->range_hi = HEATER_COUNT - 1u;
             return PROTO_ERR_CHANNEL;
         }
-        heaters_set((uint8_t)cmd->arg[0], (uint16_t)cmd->arg[1]);
+        heaters_set((uint8_t)cmd->arg[0],
+                    guard_set_duty(&guard, (uint8_t)cmd->arg[0], (uint16_t)cmd->arg[1]));
         proto_line_u32(&line, cmd->arg[0]);
         proto_line_u32(&line, cmd->arg[1]);
         break;
     case PROTO_CMD_OFF:
+        guard_all_off(&guard);
         heaters_all_off();
         break;
     case PROTO_CMD_STREAM:
@@ -143,8 +145,8 @@ static proto_err execute(proto_cmd *cmd) {
         streaming = false;
         break;
     case PROTO_CMD_WDT:
-        watchdog_ms = (uint16_t)cmd->arg[0];
-        proto_line_u32(&line, watchdog_ms);
+        guard.watchdog_ms = (uint16_t)cmd->arg[0];
+        proto_line_u32(&line, guard.watchdog_ms);
         break;
     case PROTO_CMD_NONE:
         return PROTO_ERR_UNKNOWN;
@@ -165,10 +167,7 @@ static void service_commands(void) {
         if (!proto_rx_feed(&rx, (uint8_t)item, (item & UART_LOST) != 0, &cmd, &err)) {
             continue;
         }
-        /* Any line that passed its checksum shows the host is alive, even if it is then rejected. */
-        if (proto_checksum_passed(err)) {
-            last_command_us = clock_micros();
-        }
+        guard_line(&guard, err, clock_micros());
         if (err == PROTO_OK) {
             err = execute(&cmd);
         }
@@ -182,16 +181,14 @@ static void service_commands(void) {
 
 static void service_watchdog(void) {
     uint32_t now = clock_micros();
-    /* Unsigned subtraction is wrap-safe; heaters can only be on within one timeout of a command, far less
-     * than the 71-minute wrap. */
-    if (heaters_any_on() && now - last_command_us >= (uint32_t)watchdog_ms * 1000UL) {
+    if (guard_poll(&guard, now)) {
         heaters_all_off();
         char buf[REPLY_MAX];
         proto_line line;
         proto_line_begin(&line, buf, sizeof buf, "EV");
         proto_line_str(&line, "WATCHDOG");
         proto_line_u32(&line, now);
-        proto_line_u32(&line, watchdog_ms);
+        proto_line_u32(&line, guard.watchdog_ms);
         send_line(&line);
     }
 }
@@ -236,7 +233,7 @@ int main(void) {
     proto_line_u32(&line, PROTO_VERSION);
     proto_line_str(&line, reset_cause(reset_flags));
     send_line(&line);
-    last_command_us = clock_micros();
+    guard_init(&guard, clock_micros());
 
     for (;;) {
         wdt_reset();

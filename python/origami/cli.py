@@ -257,47 +257,56 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     import math
-    import time
 
     from origami.calibration import CalibrationDB
-    from origami.controller import Controller
-    from origami.program import Program, ProgramStep, hinge_checksum
     from origami.reader import SerialReader
-    from origami.tune import propose_gains, step_test
+    from origami.tune import relay_gains, relay_test, verify_gains
 
     pat = load_pattern(args.pattern)
     cal = CalibrationDB.load(args.calibration)
+    at_deg = args.check_deg if args.at_deg is None else args.at_deg
     reader = SerialReader(args.port, reconnect=False)
     try:
         if not reader.wait_connected(5.0):
             raise OrigamiError(f"cannot open {args.port}")
         reader.info()
-        resp = step_test(
-            reader, pat, cal, args.device, args.hinge, duty=args.duty, duration_s=args.duration_s
+        resp = relay_test(
+            reader,
+            pat,
+            cal,
+            args.device,
+            args.hinge,
+            setpoint_rad=math.radians(at_deg),
+            low_duty=args.low_duty,
+            high_duty=args.high_duty,
+            cycles=args.cycles,
         )
-        g = propose_gains(resp.gain_rad, resp.tau_s, resp.dead_s, max_duty=args.max_duty)
+        g = relay_gains(resp.ultimate_gain, resp.period_s, max_duty=args.max_duty)
         print(
-            f"step      hinge {args.hinge}, duty {args.duty:g}: "
-            f"K {math.degrees(resp.gain_rad):.1f} deg/duty, "
-            f"tau {resp.tau_s:.2f} s, dead time {resp.dead_s:.2f} s"
+            f"relay     hinge {args.hinge} about {at_deg:g} deg, duty {args.low_duty:g}/{args.high_duty:g}: "
+            f"{resp.cycles} cycles, amplitude {math.degrees(resp.amplitude_rad):.1f} deg, "
+            f"period Pu {resp.period_s:.2f} s, Ku {resp.ultimate_gain:.3f} duty/rad"
         )
         print(
             f"gains     kp {g.kp:g}  ki {g.ki:g}  kd {g.kd:g}  "
-            f"(derivative_tau_s {g.derivative_tau_s:g}, max_duty {g.max_duty:g})"
+            f"(Ziegler-Nichols PI: kp 0.45 Ku, Ti Pu/1.2; max_duty {g.max_duty:g})"
         )
-        time.sleep(args.cool_s)  # let the hinge cool back flat before the check
-        targets: list[float | None] = [None] * pat.n_hinges
-        targets[args.hinge] = args.check_deg
-        program = Program(
-            Path(args.pattern).name.removesuffix(".fold"),
-            pat.n_hinges,
-            hinge_checksum(pat),
-            [ProgramStep(targets, [args.hinge], 5.0, 1.0, 25.0)],
+        check = verify_gains(
+            reader,
+            pat,
+            cal,
+            args.device,
+            args.hinge,
+            g,
+            target_deg=args.check_deg,
+            tolerance_deg=args.check_tol_deg,
+            cool_s=args.cool_s,
+            name=Path(args.pattern).name.removesuffix(".fold"),
         )
-        gains = [g] * pat.n_hinges
-        result = Controller(reader, pat, cal, args.device, gains=gains).run(program)
-        print(result.table())
-        print(f"check     {result.status}: {result.message}")
+        print(check.result.table())
+        print(f"check     {'ok' if check.ok else 'FAILED'}: {check.summary()}")
+        if not check.result.ok:
+            print(f"          {check.result.status}: {check.result.message}")
         if args.write:
             import json
 
@@ -317,7 +326,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             print(f'wrote     {args.write} (a program\'s "controller" object)')
     finally:
         reader.close()
-    return 0 if result.ok else 1
+    return 0 if check.ok else 1
 
 
 def _cmd_reconstruct(args: argparse.Namespace) -> int:
@@ -769,19 +778,26 @@ def _parser() -> argparse.ArgumentParser:
     dem.add_argument("--supply-limit-w", type=float, help="share one heater supply of this many watts")
     dem.set_defaults(run=_cmd_demo)
 
-    tune = sub.add_parser("tune", help="step-test a hinge on the device, propose PID gains and check them")
+    tune = sub.add_parser("tune", help="relay-test a hinge on the device, propose PID gains and check them")
     tune.add_argument("--port", required=True)
     tune.add_argument("--pattern", required=True)
     tune.add_argument("--calibration", required=True, metavar="DB")
     tune.add_argument("--device", default="sim")
     tune.add_argument("--hinge", type=int, default=0)
-    tune.add_argument("--duty", type=float, default=0.3, help="duty of the step (default 0.3)")
-    tune.add_argument("--duration-s", type=float, default=8.0, help="length of the step test (default 8 s)")
+    tune.add_argument(
+        "--at-deg", type=float, help="set point of the relay test (default: the check's target)"
+    )
+    tune.add_argument("--low-duty", type=float, default=0.05, help="relay's low duty (default 0.05)")
+    tune.add_argument("--high-duty", type=float, default=0.35, help="relay's high duty (default 0.35)")
+    tune.add_argument("--cycles", type=int, default=4, help="relay periods analysed (default 4)")
     tune.add_argument(
         "--cool-s", type=float, default=5.0, help="wait before the closed-loop check (default 5 s)"
     )
     tune.add_argument(
         "--check-deg", type=float, default=60.0, help="target of the closed-loop check (default 60)"
+    )
+    tune.add_argument(
+        "--check-tol-deg", type=float, default=3.0, help="tolerance of the closed-loop check (default 3)"
     )
     tune.add_argument("--max-duty", type=float, default=0.6)
     tune.add_argument("--write", metavar="FILE", help="write the gains as a program's controller object")

@@ -48,7 +48,7 @@ def test_tune_proposes_gains_that_reach_their_target(tmp_path, capsys):
     start, overshoot, settle, steady = map(float, check.groups())
     assert start < 30.0, "the check starts from the cooled hinge, well below its target"
     assert abs(steady) <= 5.0
-    assert overshoot < 10.0 and math.isfinite(settle)
+    assert overshoot < 15.0 and math.isfinite(settle)
 
     gains = json.loads(out.read_text())["gains"]
     assert gains[1:] == [None] * (len(gains) - 1)

@@ -78,11 +78,20 @@ def demo_program(pattern: Pattern, name: str) -> Program:
         def pose(first: float, second: float) -> list[float | None]:
             return [first if i in m1 else second if i in m2 else None for i in range(h)]
 
+        # The modules are joined by a spring hinge between their first flaps (hinges 0 and 3): folding
+        # one of those alone lifts the other module by it. So each module folds its free flaps first, and
+        # the two joined flaps rise together last, like a roof.
+        free1, free2 = m1[1:], m2[1:]
+        joined = [m1[0], m2[0]]
+
+        def flaps(tiles: dict[int, float]) -> list[float | None]:
+            return [tiles.get(i, 0.0) if i in actuated else None for i in range(h)]
+
+        tet = 109.5
         seq = [
-            (pose(60.0, 0.0), m1, "Fig. 14: module 1 starts folding"),
-            (pose(109.5, 0.0), m1, "Fig. 14: module 1 a tetrahedron"),
-            (pose(109.5, 60.0), m2, "Fig. 14: module 2 starts folding"),
-            (pose(109.5, 109.5), m2, "Fig. 14: both modules tetrahedra"),
+            (flaps({i: tet for i in free1}), free1, "Fig. 14: module 1 folds its free flaps"),
+            (flaps({i: tet for i in free1 + free2}), free2, "Fig. 14: module 2 folds its free flaps"),
+            (flaps({i: tet for i in actuated}), joined, "Fig. 14: the joined flaps close both tetrahedra"),
         ]
     else:
         seq = [

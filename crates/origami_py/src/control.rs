@@ -5,28 +5,14 @@
 
 use std::sync::Mutex;
 
-use numpy::{PyArray1, PyUntypedArrayMethods};
+use numpy::PyArray1;
 use origami_core::control::{PidBank as CorePidBank, PidGains, SmaBank, SmaParams, Supply};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::ToPyErr;
-use crate::utils::f64_array;
-
-fn values(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let arr = f64_array(obj, name)?;
-    if arr.ndim() != 1 {
-        return Err(PyValueError::new_err(format!(
-            "{name} must be 1-D, got shape {:?}",
-            arr.shape()
-        )));
-    }
-    Ok(arr
-        .as_slice()
-        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?
-        .to_vec())
-}
+use crate::utils::values;
 
 fn poisoned() -> PyErr {
     PyRuntimeError::new_err("the controller's state is unusable: an earlier call panicked")

@@ -14,22 +14,12 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use crate::errors::ToPyErr;
-use crate::utils::{check_out, f64_array, without_gil};
+use crate::utils::{check_out, f64_array, shape_text, without_gil};
 
 /// A count parameter from Python: a negative value is that parameter's `FilterError`.
 fn count(parameter: &'static str, value: i64) -> PyResult<usize> {
     usize::try_from(value)
         .map_err(|_| CoreFilterError::invalid(parameter, value, "must be a positive integer").to_py())
-}
-
-fn shape_text(shape: &[usize]) -> String {
-    match shape {
-        [n] => format!("({n},)"),
-        _ => {
-            let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
-            format!("({})", dims.join(", "))
-        }
-    }
 }
 
 fn poisoned() -> PyErr {

@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 
 use crate::errors::ToPyErr;
 use crate::pattern::Pattern;
-use crate::utils::{f64_array, without_gil};
+use crate::utils::{f64_array, values, without_gil};
 
 /// The physics-based virtual robot (paper section 3.2.1) on rapier3d: rigid tiles, revolute hinges,
 /// Kapton springs, actuators, air drag, collisions and virtual fingertips, stepped in 1/30 s frames.
@@ -88,22 +88,6 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 
     s.try_into()
         .map_err(|_| PyValueError::new_err(format!("{name} has {} values, expected {N}", s.len())))
 }
-
-fn values(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
-    let arr = f64_array(obj, name)?;
-    if arr.ndim() != 1 {
-        return Err(PyValueError::new_err(format!(
-            "{name} must be 1-D, got shape {:?}",
-            arr.shape()
-        )));
-    }
-    Ok(arr
-        .as_slice()
-        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?
-        .to_vec())
-}
-
-use numpy::PyUntypedArrayMethods;
 
 /// Times (n,) and hinge angles (n, H) of a run.
 type Trajectory<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);

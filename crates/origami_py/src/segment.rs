@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{segment_error, ToPyErr};
-use crate::utils::{f64_array, without_gil};
+use crate::utils::{f64_array, shape_text, without_gil};
 
 /// The settings: each given value overrides the preset's (`preset=None` needs all three).
 fn settings(
@@ -43,16 +43,6 @@ fn settings(
         pick(settle, base.map(|s| s.settle_s), "settle")?,
     )
     .map_err(ToPyErr::to_py)
-}
-
-fn shape_text(shape: &[usize]) -> String {
-    match shape {
-        [n] => format!("({n},)"),
-        _ => {
-            let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
-            format!("({})", dims.join(", "))
-        }
-    }
 }
 
 /// A wrong shape is a `ValueError`, as in every other domain: it is a caller's mistake, not a segmenter state.

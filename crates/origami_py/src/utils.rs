@@ -70,6 +70,32 @@ pub fn f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonl
     Ok(converted.cast_into::<PyArrayDyn<f64>>()?.readonly())
 }
 
+/// A 1-D float64 input as a `Vec`, or a `ValueError` naming `name` and its shape.
+pub fn values(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let arr = f64_array(obj, name)?;
+    if arr.ndim() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be 1-D, got shape {:?}",
+            arr.shape()
+        )));
+    }
+    Ok(arr
+        .as_slice()
+        .map_err(|e| PyValueError::new_err(format!("{name}: {e}")))?
+        .to_vec())
+}
+
+/// A shape as numpy prints it: `(3,)`, `(2, 4)`.
+pub fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => {
+            let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+            format!("({})", dims.join(", "))
+        }
+    }
+}
+
 /// Checks that an `out=` array has exactly `shape`, is float64, C-contiguous and writable.
 pub fn check_out<'py>(out: &Bound<'py, PyAny>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let arr = out

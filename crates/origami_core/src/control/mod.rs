@@ -75,6 +75,20 @@ pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
     }
 }
 
+/// The checks every bank's `step` starts with: each `(name, length)` input has `n` values, and `dt_s` is a
+/// finite time step > 0.
+pub(crate) fn check_step(n: usize, inputs: &[(&'static str, usize)], dt_s: f64) -> Result<(), ControlError> {
+    for &(what, got) in inputs {
+        check_len(what, n, got)?;
+    }
+    check_setting(
+        "dt_s",
+        dt_s,
+        dt_s.is_finite() && dt_s > 0.0,
+        "must be finite and > 0",
+    )
+}
+
 pub(crate) fn check_setting(
     setting: &'static str,
     value: f64,

@@ -1,6 +1,6 @@
 //! The PID bank: one one-way PID per hinge, output a heater duty.
 
-use super::{check_len, check_setting, ControlError};
+use super::{check_setting, check_step, ControlError};
 
 /// Gains and limits of one hinge's PID. The error is in radians and the output a duty fraction, so `kp` is
 /// duty per rad, `ki` duty per rad s and `kd` duty s per rad.
@@ -175,14 +175,14 @@ impl PidBank {
         out: &mut [f64],
     ) -> Result<(), ControlError> {
         let n = self.len();
-        check_len("setpoint", n, setpoint.len())?;
-        check_len("measured", n, measured.len())?;
-        check_len("out", n, out.len())?;
-        check_setting(
-            "dt_s",
+        check_step(
+            n,
+            &[
+                ("setpoint", setpoint.len()),
+                ("measured", measured.len()),
+                ("out", out.len()),
+            ],
             dt_s,
-            dt_s.is_finite() && dt_s > 0.0,
-            "must be finite and > 0",
         )?;
         for h in 0..n {
             if setpoint[h].is_infinite() {

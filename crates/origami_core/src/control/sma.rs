@@ -1,6 +1,6 @@
 //! The SMA torsional actuator model of the simulated robot, and the heaters' shared supply.
 
-use super::{check_len, check_setting, ControlError};
+use super::{check_setting, check_step, ControlError};
 
 /// Parameters of one SMA torsional actuator and its heater (see `docs/control.md` for how they were
 /// chosen).
@@ -234,14 +234,14 @@ impl SmaBank {
         torque: &mut [f64],
     ) -> Result<(), ControlError> {
         let n = self.len();
-        check_len("duty", n, duty.len())?;
-        check_len("angles", n, angles.len())?;
-        check_len("torque", n, torque.len())?;
-        check_setting(
-            "dt_s",
+        check_step(
+            n,
+            &[
+                ("duty", duty.len()),
+                ("angles", angles.len()),
+                ("torque", torque.len()),
+            ],
             dt_s,
-            dt_s.is_finite() && dt_s > 0.0,
-            "must be finite and > 0",
         )?;
         for (h, (&d, &a)) in duty.iter().zip(angles).enumerate() {
             if !(0.0..=1.0).contains(&d) {

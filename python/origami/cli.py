@@ -8,12 +8,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from origami._core import SEGMENT_PRESETS, Kinematics, OrigamiError, Pattern, Segmenter
 from origami.io import bundled_patterns, load_pattern, save_fold, write_obj
+
+if TYPE_CHECKING:
+    from origami.calibration import CalibrationDB
 
 __all__ = ["folded_fold", "main"]
 
@@ -123,6 +126,16 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_true_calibration(true: CalibrationDB, path: str) -> Path:
+    """Merges a simulated board's true sensor calibration (device 'sim') into the database at `path`."""
+    from origami.calibration import CalibrationDB
+
+    db = CalibrationDB.load(path)
+    for ch, cal in true.devices["sim"].items():
+        db.set("sim", ch, cal)
+    return db.save(path)
+
+
 def _cmd_sim_device(args: argparse.Namespace) -> int:
     import time
 
@@ -137,12 +150,8 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
         autostream_hz=args.rate_hz,
     )
     if args.write_calibration:
-        from origami.calibration import CalibrationDB
-
-        db = CalibrationDB.load(args.write_calibration)
-        for ch, cal in sim.true_calibration().devices["sim"].items():
-            db.set("sim", ch, cal)
-        print(f"wrote     {db.save(args.write_calibration)} (device 'sim', the sensors' true values)")
+        saved = _write_true_calibration(sim.true_calibration(), args.write_calibration)
+        print(f"wrote     {saved} (device 'sim', the sensors' true values)")
     try:
         print(f"port      {sim.port_path}")
         print(f"link      {sim.link_path}")
@@ -178,12 +187,7 @@ def _cmd_sim_robot(args: argparse.Namespace) -> int:
         physics_hz=args.physics_hz,
     )
     if args.write_calibration:
-        from origami.calibration import CalibrationDB
-
-        db = CalibrationDB.load(args.write_calibration)
-        for ch, cal in robot.true_calibration().devices["sim"].items():
-            db.set("sim", ch, cal)
-        db.save(args.write_calibration)
+        _write_true_calibration(robot.true_calibration(), args.write_calibration)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         if not args.quiet:

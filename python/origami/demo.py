@@ -116,7 +116,7 @@ def plot_run(
 ) -> Path:
     """Set points (dashed) and sensor readings (solid) against time, one colour per hinge, with each step
     shaded: the style of the paper's Fig. 12 and 13. Returns the image path."""
-    from origami.plot import _figure_class
+    from origami.plot import _figure_class, finish_angle_axes
     from origami.recording import read_recording
 
     rec = read_recording(recording_path)
@@ -148,12 +148,7 @@ def plot_run(
         ax.plot(t, ang[:, j], color=c, lw=0.9, label=f"sensor {j + 1}")
         ax.plot(t, sp[:, j], color=c, lw=1.4, ls="--")
     ax.plot([], [], color="0.3", ls="--", lw=1.4, label="set point")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("fold angle (deg)")
-    ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    if title:
-        fig.suptitle(title, fontsize=10)
+    finish_angle_axes(fig, ax, title)
     out = Path(path)
     fig.savefig(out)
     return out

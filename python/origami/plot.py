@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -135,12 +135,17 @@ def plot_segmentation(
         ax.step(st, np.degrees(sv[:, j]), where="post", color=c, lw=1.4, ls="--")
     ax.plot([], [], color="0.3", ls="--", lw=1.4, label="set points")
     ax.set_xlim(t0, t1)
+    finish_angle_axes(fig, ax, title)
+    if path is not None:
+        fig.savefig(Path(path))
+    return fig
+
+
+def finish_angle_axes(fig: Any, ax: Any, title: str | None) -> None:
+    """Labels, grid, the legend outside on the right and the title of a fold-angle-against-time plot."""
     ax.set_xlabel("time (s)")
     ax.set_ylabel("fold angle (deg)")
     ax.grid(True, lw=0.4, alpha=0.5)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10)
-    if path is not None:
-        fig.savefig(Path(path))
-    return fig

@@ -61,6 +61,14 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// Marks the world as diverged (every later call refuses) and converts the error.
+    fn diverged(&self, e: origami_core::physics::PhysicsError) -> PyErr {
+        if let Ok(mut b) = self.broken.lock() {
+            *b = Some(e.to_string());
+        }
+        e.to_py()
+    }
+
     fn with<T>(&self, f: impl FnOnce(&mut CoreSimulation) -> PyResult<T>) -> PyResult<T> {
         if let Some(why) = self
             .broken
@@ -198,19 +206,15 @@ impl Simulation {
     #[pyo3(signature = (n=1))]
     fn step(&self, py: Python<'_>, n: usize) -> PyResult<()> {
         let result = self.with(|sim| Ok(without_gil(py, false, || sim.step(n))))?;
-        result.map_err(|e| {
-            if let Ok(mut b) = self.broken.lock() {
-                *b = Some(e.to_string());
-            }
-            e.to_py()
-        })
+        result.map_err(|e| self.diverged(e))
     }
 
     /// Runs ``n`` frames with the GIL released and returns the time (n,) s and hinge angles (n, H) rad after
     /// each frame.
     fn run<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Trajectory<'py>> {
-        let h = self.with(|sim| Ok(sim.n_hinges()))?;
+        let mut h = 0;
         let result = self.with(|sim| {
+            h = sim.n_hinges();
             Ok(without_gil(py, false, || {
                 let mut times = Vec::with_capacity(n);
                 let mut angles = Vec::with_capacity(n * h);
@@ -222,12 +226,7 @@ impl Simulation {
                 Ok((times, angles))
             }))
         })?;
-        let (times, angles) = result.map_err(|e: origami_core::physics::PhysicsError| {
-            if let Ok(mut b) = self.broken.lock() {
-                *b = Some(e.to_string());
-            }
-            e.to_py()
-        })?;
+        let (times, angles) = result.map_err(|e| self.diverged(e))?;
         let angles = PyArray1::from_vec(py, angles).reshape([n, h])?;
         Ok((PyArray1::from_vec(py, times), angles))
     }

@@ -1044,15 +1044,4 @@ impl Simulation {
             self.hinges[h].angle = wrapped + turns * std::f64::consts::TAU;
         }
     }
-
-    /// The pattern-frame centroid of `tile` (its body frame's origin when flat).
-    pub fn tile_centroid(&self, tile: usize) -> Result<[f64; 3], PhysicsError> {
-        self.tile_centroid
-            .get(tile)
-            .map(|c| [c.x, c.y, c.z])
-            .ok_or(PhysicsError::Tile {
-                tile,
-                n_tiles: self.n_tiles,
-            })
-    }
 }

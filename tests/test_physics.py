@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import origami
-from origami.simulate import meeting_gaps, meeting_pairs
+from origami.simulate import meeting_gaps, meeting_pairs, vertex_positions
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 
@@ -66,6 +66,24 @@ def test_actuated_tetrahedron_closes_with_tips_within_1_mm() -> None:
     r = example("tetra_close").run()
     assert r["max_gap_m"] < 1e-3
     np.testing.assert_allclose(r["angles_deg"], 109.47, atol=2.0)
+
+
+def test_a_closed_seam_stops_a_flap_folding_into_the_tetrahedron() -> None:
+    # The closed tetrahedron, then flap 0 pushed on by 2e-3 N m, about its SMA's full torque there. Its
+    # seams with the other two flaps are a rigid stop: it gains only what the two motors holding them
+    # yield (2e-3 / 0.05 N m/rad, about 2.3 deg), where a uniform inset let it fold 11 deg into the solid.
+    tet = 1.9106
+    sim = origami.Simulation(origami.load_pattern("tetra4"), frame_dt_s=1 / 200, substeps=2)
+    sim.set_hinge_targets([tet, tet, tet])
+    sim.step(400)
+    closed = sim.hinge_angles()
+    sim.set_hinge_targets([np.nan, tet, tet])
+    sim.set_hinge_torques([2e-3, np.nan, np.nan])
+    sim.step(400)
+    pushed = sim.hinge_angles()
+    assert np.degrees(pushed[0] - closed[0]) < 3.5
+    assert np.degrees(closed[1:] - pushed[1:]).max() < 2.0  # it pushes its neighbours open, a little
+    assert sim.max_tile_penetration() < 0.2e-3
 
 
 def test_cube_net_folds_to_a_closed_box() -> None:
@@ -165,6 +183,7 @@ def test_divergence_raises_and_poisons_the_world() -> None:
         ({"frame_dt_s": -1.0}, "frame_dt_s"),
         ({"anchors": [99]}, "tile 99"),
         ({"joint_mode": "spaghetti"}, "joint_mode"),
+        ({"seam_angle_rad": 0.0}, "seam_angle_rad"),
         ({"gravity": [0, 0]}, "gravity has 2 values"),
         ({"initial_angles": [0.0]}, "initial_angles has 1 values, expected 3"),
         ({"initial_angles": [0.0, np.nan, 0.0]}, "initial angle of hinge 1"),
@@ -228,18 +247,23 @@ def test_a_fast_hand_cannot_fling_a_tile() -> None:
     pat = origami.load_pattern("sheet16")
     near_hinge = 0.8 * pat.vertices[2] + 0.2 * pat.vertices[9]
 
-    def fastest_corner(top_speed: float) -> float:
+    def corners(sim: origami.Simulation) -> np.ndarray:
+        return np.concatenate([np.array(list(d.values())) for d in vertex_positions(sim, pat)])
+
+    def fastest_point(top_speed: float) -> float:
+        """The fastest tile corner of the sheet, m/s, averaged over each 1/30 s frame."""
         sim = origami.Simulation(pat, gravity=[0, 0, 0], fingertip_max_speed_m_s=top_speed)
         f = sim.add_fingertip(near_hinge - np.array([0, 0, 0.006]), 0.003)
-        fastest = 0.0
+        before, fastest = corners(sim), 0.0
         for i in range(10):
             sim.move_fingertip(f, near_hinge + np.array([0, 0, 0.33 * (i + 1)]))
             sim.step(1)
-            # Tile 8 turns about its hinge to the anchored tile 0; its corners are at most 14.2 mm from it.
-            fastest = max(fastest, abs(float(sim.hinge_velocities()[8])) * 0.0142)
+            after = corners(sim)
+            fastest = max(fastest, float(np.linalg.norm(after - before, axis=1).max()) * 30.0)
+            before = after
         return fastest
 
-    slow, fast = fastest_corner(0.3), fastest_corner(1.0)
+    slow, fast = fastest_point(0.3), fastest_point(1.0)
     assert slow <= 0.3 * 1.05 and fast <= 1.0 * 1.05  # never faster than the hand
     assert fast > 1.5 * slow  # the hand's speed is what sets the push
 

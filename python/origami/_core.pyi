@@ -228,6 +228,7 @@ class Simulation:
         thickness_m: float = 0.0015,
         density_kg_m3: float = 1900.0,
         contact_inset_m: float = 0.0015,
+        seam_angle_rad: float = ...,
         tile_contacts: bool = True,
         joint_mode: str = "auto",
         solver_iterations: int = 8,

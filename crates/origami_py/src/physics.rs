@@ -30,7 +30,9 @@ use crate::utils::{f64_array, values, without_gil};
 ///   (``"auto"``, ``"multibody"`` or ``"impulse"``), ``contact_frequency_hz`` (120: stiff contacts, so a
 ///   fingertip pressing a thin tile does not sink into it);
 /// - ``thickness_m`` (1.5e-3) and ``density_kg_m3`` (1900) where the pattern gives no thickness or mass;
-///   ``contact_inset_m`` (1.5e-3): colliders are inset from tile edges by this hinge gap;
+///   ``contact_inset_m`` (1.5e-3): colliders are inset from hinge edges by this hinge gap;
+///   ``seam_angle_rad`` (pi/3): unhinged edges are knife-edged so that seams down to this interior dihedral
+///   angle close, and a closed seam stops a tile folding past it;
 ///   ``tile_contacts`` (True), ``tile_friction`` (0.3);
 /// - air drag ``drag_n_s2_per_m2`` (0.05, ``F = -D |v| v``), ``angular_drag_n_m_s2`` (2e-7); the paper's
 ///   stop-on-release drag: ``stop_on_release`` (False), ``release_delay_s`` (0.05),
@@ -105,7 +107,7 @@ impl Simulation {
     #[new]
     #[pyo3(signature = (
         pattern, *, root=0, anchors=None, gravity=None, ground_z_m=None, frame_dt_s=1.0/30.0, substeps=8,
-        thickness_m=1.5e-3, density_kg_m3=1900.0, contact_inset_m=1.5e-3, tile_contacts=true,
+        thickness_m=1.5e-3, density_kg_m3=1900.0, contact_inset_m=1.5e-3, seam_angle_rad=std::f64::consts::FRAC_PI_3, tile_contacts=true,
         joint_mode="auto", solver_iterations=8, contact_frequency_hz=120.0, drag_n_s2_per_m2=0.05, angular_drag_n_m_s2=2.0e-7,
         stop_on_release=false, release_delay_s=0.05, release_rate_per_s=40.0,
         actuator_stiffness_n_m_per_rad=0.05, actuator_damping_n_m_s_per_rad=5.0e-4,
@@ -126,6 +128,7 @@ impl Simulation {
         thickness_m: f64,
         density_kg_m3: f64,
         contact_inset_m: f64,
+        seam_angle_rad: f64,
         tile_contacts: bool,
         joint_mode: &str,
         solver_iterations: usize,
@@ -166,6 +169,7 @@ impl Simulation {
             thickness_m,
             density_kg_m3,
             contact_inset_m,
+            seam_angle_rad,
             tile_contacts,
             joint_mode,
             solver_iterations,

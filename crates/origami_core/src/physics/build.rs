@@ -4,6 +4,7 @@ use std::collections::HashMap;
 
 use rapier3d_f64::prelude::*;
 
+use super::collider;
 use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
 use super::{
     pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings, Simulation,
@@ -34,6 +35,10 @@ fn validate(settings: &Settings, n_tiles: usize, n_hinges: usize) -> Result<(), 
         if !(v.is_finite() && v > 0.0) {
             return Err(bad(name, v, "must be finite and > 0"));
         }
+    }
+    let seam = settings.seam_angle_rad;
+    if !(seam > 0.0 && seam <= std::f64::consts::PI) {
+        return Err(bad("seam_angle_rad", seam, "must be in (0, pi]"));
     }
     let non_negative = [
         ("contact_inset_m", settings.contact_inset_m),
@@ -176,34 +181,6 @@ fn triangulate(points: &[Vec3], normal: &Vec3) -> Vec<[Vec3; 3]> {
     out
 }
 
-/// Moves every edge of a convex counter-clockwise polygon inward by `inset` (less if the polygon is small).
-fn inset_polygon(points: &[Vec3], normal: &Vec3, inset: f64) -> Vec<Vec3> {
-    let n = points.len();
-    let centroid = points.iter().sum::<Vec3>() / n as f64;
-    let inradius = (0..n)
-        .map(|i| {
-            let (a, b) = (points[i], points[(i + 1) % n]);
-            let inward = normal.cross(&(b - a)).normalize();
-            (centroid - a).dot(&inward)
-        })
-        .fold(f64::INFINITY, f64::min);
-    let d = inset.min(0.3 * inradius);
-    if d <= 0.0 {
-        return points.to_vec();
-    }
-    // Each vertex moves along the bisector so that both of its edges move inward by d.
-    (0..n)
-        .map(|i| {
-            let (prev, p, next) = (points[(i + n - 1) % n], points[i], points[(i + 1) % n]);
-            let n1 = normal.cross(&(p - prev)).normalize();
-            let n2 = normal.cross(&(next - p)).normalize();
-            let bis = n1 + n2;
-            let cos_half = (0.5 * (1.0 + n1.dot(&n2))).sqrt().max(0.2);
-            p + bis.normalize() * (d / cos_half)
-        })
-        .collect()
-}
-
 fn tile_pieces(pattern: &Pattern, tile: usize) -> Result<Vec<Piece>, PhysicsError> {
     let vs = pattern.vertices();
     let mut pieces = Vec::new();
@@ -304,6 +281,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         },
         InteractionTestMode::And,
     );
+    let edges = collider::edge_index(pattern);
     let mut tile_body = Vec::with_capacity(n_tiles);
     let mut tile_centroid = Vec::with_capacity(n_tiles);
     let mut extent_sum = 0.0;
@@ -330,12 +308,17 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         extent_sum += tile_area.sqrt();
         for piece in &pieces {
             let thickness = pattern.face_thickness()[piece.face].unwrap_or(settings.thickness_m);
-            let inset = inset_polygon(&piece.polygon, &piece.normal, settings.contact_inset_m);
-            let half = piece.normal * (0.5 * thickness);
-            let points: Vec<Vector> = inset
-                .iter()
-                .flat_map(|p| [to_glam(&(p - centroid + half)), to_glam(&(p - centroid - half))])
-                .collect();
+            let points = collider::piece_hull_points(
+                pattern,
+                &edges,
+                tile,
+                piece.face,
+                &piece.polygon,
+                &piece.normal,
+                thickness,
+                &centroid,
+                &settings,
+            );
             let builder = ColliderBuilder::convex_hull(&points).ok_or_else(|| PhysicsError::Geometry {
                 tile,
                 reason: format!("face {} gives no convex hull", piece.face),

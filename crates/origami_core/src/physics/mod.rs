@@ -4,7 +4,9 @@
 //!
 //! - every tile is a dynamic rigid body whose collider is the tile polygon extruded by its thickness (split
 //!   into convex pieces when the tile is not convex), inset from its edges by
-//!   [`Settings::contact_inset_m`] so that tiles meeting at a vertex or a seam do not touch when flat;
+//!   [`Settings::contact_inset_m`] at hinges so that tiles meeting at a vertex do not touch when flat, and
+//!   knife-edged at unhinged edges so that a closed seam stops a tile folding past it
+//!   ([`Settings::seam_angle_rad`]);
 //! - the BFS spanning tree of [`Kinematics`] becomes reduced-coordinate multibody joints, which cannot drift,
 //!   and every hinge that closes a loop becomes an impulse revolute joint between two links
 //!   ([`JointMode`] chooses; see `docs/physics.md` for the measurements behind the default);
@@ -19,6 +21,7 @@
 //! [`Settings::substeps`] rapier steps. The same inputs give bit-identical outputs (one thread, no sleeping).
 
 mod build;
+mod collider;
 mod fingertip;
 #[cfg(test)]
 mod tests;
@@ -161,6 +164,10 @@ pub struct Settings {
     pub density_kg_m3: f64,
     /// Collider inset from the tile polygon's edges, m (default 1.5 mm, the thickness): the hinge gap of the real tiles.
     pub contact_inset_m: f64,
+    /// The sharpest seam that closes, rad (default 60 deg): where two tiles meet along unhinged edges once
+    /// folded, the interior dihedral angle between them. Unhinged edges are knife-edged to it, so that a
+    /// closed seam is a rigid stop (a flap cannot fold past its closed neighbours into a tetrahedron).
+    pub seam_angle_rad: f64,
     /// Whether tiles collide with each other (pairs joined by a hinge never do).
     pub tile_contacts: bool,
     /// How hinges become joints.
@@ -220,6 +227,7 @@ impl Default for Settings {
             thickness_m: 1.5e-3,
             density_kg_m3: 1900.0,
             contact_inset_m: 1.5e-3,
+            seam_angle_rad: std::f64::consts::FRAC_PI_3,
             tile_contacts: true,
             joint_mode: JointMode::Auto,
             solver_iterations: 8,

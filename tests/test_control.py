@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import origami
-from origami.controller import Gains
+from origami.controller import Gains, swing_deg
 from origami.simrobot import RobotModel
 
 
@@ -67,13 +67,32 @@ def test_sma_heats_transforms_and_is_one_way():
     assert (sma.step([1.0, 1.0], [4.0, 4.0], 0.005) >= 0).all()  # past its memorised angle: no push back
 
 
+TUNED = Gains(kp=0.23, ki=0.18, kd=0.0)
+"""What ``origami tune`` proposes for the simulated tetra4 at 60 deg (docs/control.md: kp 0.23-0.25, ki
+0.18-0.19)."""
+
+
 def test_robot_model_settles_in_a_few_seconds():
     pat = origami.load_pattern("tetra4")
-    t, y = _closed_loop(pat, [60.0, 0.0, 0.0], Gains(), math.inf, 8.0)
+    t, y = _closed_loop(pat, [60.0, 0.0, 0.0], TUNED, math.inf, 8.0)
     err = np.abs(y[:, 0] - 60.0)
-    settle = t[np.flatnonzero(err > 5.0)[-1]]
-    assert 1.0 < settle < 5.0
-    assert np.ptp(y[t > 6.0, 0]) < 5.0  # "mechanical noise" below 5 deg once settled
+    settle = t[np.flatnonzero(err > 5.0)[-1]]  # the last moment outside 5 deg
+    assert 0.5 < settle < 5.0
+    assert y[:, 0].max() < 65.0  # tuned: a few degrees of overshoot
+    # The default gains, untuned, overshoot by over 8 deg and hunt across the wire's hysteresis.
+    t, y = _closed_loop(pat, [60.0, 0.0, 0.0], Gains(), math.inf, 8.0)
+    assert y[:, 0].max() > 68.0
+
+
+def test_swing_counts_overshoot_and_oscillation_but_not_the_approach():
+    t = np.linspace(0.0, 4.0, 401)
+    approach = np.radians(np.minimum(60.0 * t, 59.0))[:, None]  # straight up to 59 deg, then held
+    settled, target, mask = approach[-1], np.radians([60.0]), np.array([True])
+    assert swing_deg(approach, settled, target, mask, math.radians(5.0)) == pytest.approx(0.0)
+    ringing = np.radians(60.0 + 15.0 * np.exp(-t) * np.sin(4.0 * t))[:, None]
+    swing = swing_deg(ringing, np.radians([60.0]), target, mask, math.radians(5.0))
+    assert swing == pytest.approx(float(np.ptp(np.degrees(ringing[:, 0]))), abs=0.5)
+    assert math.isnan(swing_deg(approach * 0.0, settled, target, mask, math.radians(5.0)))
 
 
 def _closed_loop(pat, targets_deg, g, supply_w, duration_s, max_duty=None):
@@ -101,11 +120,15 @@ def _closed_loop(pat, targets_deg, g, supply_w, duration_s, max_duty=None):
 
 
 def test_shared_supply_oscillates_when_every_heater_is_on():
-    """All three heaters on one 1 W supply at the default duty limit: the supply overloads and trips, and
-    the hinges swing by far more than the 5 deg they hold on separate supplies."""
+    """All three heaters on one 1 W supply that trips after a 1 s overload, at the default duty limit: the
+    supply trips and the hinges swing by far more than the 5 deg they hold on separate supplies. Capping
+    each heater's duty at the supply's share (1 W over three 1 W heaters) keeps it from tripping."""
     pat = origami.load_pattern("tetra4")
     t, y = _closed_loop(pat, [109.5] * 3, Gains(), 1.0, 15.0)
     assert np.ptp(y[t > 3.0], axis=0).max() > 10.0
     t, y = _closed_loop(pat, [100.0] * 3, Gains(), math.inf, 15.0)
     assert np.ptp(y[t > 6.0], axis=0).max() < 5.0
     assert np.abs(y[-1] - 100.0).max() < 5.0
+    t, y = _closed_loop(pat, [109.5] * 3, Gains(), 1.0, 15.0, max_duty=1.0 / 3.0)
+    assert np.ptp(y[t > 8.0], axis=0).max() < 5.0
+    assert np.abs(y[-1] - 109.5).max() < 5.0

@@ -54,3 +54,35 @@ def test_tune_proposes_gains_that_reach_their_target(tmp_path, capsys):
     assert gains[1:] == [None] * (len(gains) - 1)
     assert gains[0]["kp"] == pytest.approx(0.45 * ku, rel=0.02) and gains[0]["kd"] == 0.0
     assert gains[0]["ki"] == pytest.approx(gains[0]["kp"] * 1.2 / period, rel=0.02)
+
+
+def test_tuned_gains_bring_the_mechanical_noise_below_5_deg(tmp_path, capsys):
+    """The paper (sec. 4.4): the module-to-module "mechanical noise" can be brought under 5 deg by tuning.
+    The demo program with the default gains swings by well over 10 deg where a hinge folds to 60 deg from
+    flat; with the gains ``origami tune`` proposes for each hinge, every step's swing is under 5 deg."""
+    from origami.controller import read_controller
+    from origami.demo import demo
+
+    gains = tmp_path / "gains.json"
+    robot = SimulatedRobot("tetra4", seed=0)  # the robot `origami demo` starts
+    try:
+        cal = tmp_path / "cal.json"
+        robot.true_calibration().save(cal)
+        argv = ["tune", "--port", str(robot.link_path), "--pattern", "tetra4", "--calibration", str(cal)]
+        for hinge in range(3):
+            status = main(
+                [*argv, "--hinge", str(hinge), "--check-deg", "60", "--cool-s", "4", "--write", str(gains)]
+            )
+            assert status == 0, capsys.readouterr().out
+    finally:
+        robot.close()
+    entries = json.loads(gains.read_text())["gains"]
+    assert all(e is not None and e["kd"] == 0.0 for e in entries)  # one file, built up hinge by hinge
+
+    untuned, _, _ = demo(headless=True, out_dir=tmp_path / "untuned", progress=None)
+    tuned, _, _ = demo(
+        headless=True, out_dir=tmp_path / "tuned", progress=None, controller=read_controller(gains)
+    )
+    assert untuned.ok and tuned.ok, (untuned.table(), tuned.table())
+    assert max(s.swing_deg for s in untuned.steps) > 10.0, untuned.table()
+    assert max(s.swing_deg for s in tuned.steps) < 5.0, tuned.table()

@@ -416,7 +416,7 @@ class SmaActuators:
         memory_angle_rad: float = ...,
         strength: npt.ArrayLike | None = None,
         supply_limit_w: float = ...,
-        supply_trip_s: float = 0.05,
+        supply_trip_s: float = ...,
         supply_retry_s: float = 0.3,
     ) -> SmaActuators: ...
     @property

@@ -184,6 +184,7 @@ def _cmd_sim_robot(args: argparse.Namespace) -> int:
         seed=args.seed,
         link_path=args.link,
         supply_limit_w=args.supply_limit_w,
+        supply_trip_s=args.supply_trip_s,
         physics_hz=args.physics_hz,
     )
     if args.write_calibration:
@@ -224,6 +225,14 @@ def _limits(args: argparse.Namespace) -> Any:
     return SafetyLimits(max_duty=args.max_duty)
 
 
+def _gains(args: argparse.Namespace, pattern: Any, program: Any) -> Any:
+    from origami.controller import gains_for, read_controller
+
+    if args.gains is None:
+        return None
+    return gains_for(pattern, program, controller=read_controller(args.gains))
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from origami.calibration import CalibrationDB
     from origami.demo import play, summary
@@ -241,6 +250,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out_dir=args.out,
         stem=Path(args.program).stem,
         viewer=not args.headless,
+        gains=_gains(args, pat, program),
         limits=_limits(args),
         zmq_url=args.zmq_url,
     )
@@ -253,7 +263,21 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from origami.demo import demo, summary
 
     extra = [] if args.supply_limit_w is None else ["--supply-limit-w", str(args.supply_limit_w)]
-    result, program, out = demo(args.pattern, headless=args.headless, out_dir=args.out, sim_args=extra)
+    if args.supply_trip_s is not None:
+        extra += ["--supply-trip-s", str(args.supply_trip_s)]
+    controller = None
+    if args.gains is not None:
+        from origami.controller import read_controller
+
+        controller = read_controller(args.gains)
+    result, program, out = demo(
+        args.pattern,
+        headless=args.headless,
+        out_dir=args.out,
+        sim_args=extra,
+        controller=controller,
+        limits=_limits(args),
+    )
     print(summary(result, program))
     print(f"wrote     {out / 'demo.jsonl'}, {out / 'demo.png'}")
     return 0 if result.ok else 1
@@ -312,22 +336,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         if not check.result.ok:
             print(f"          {check.result.status}: {check.result.message}")
         if args.write:
-            import json
+            from origami.controller import write_controller_gains
 
-            entry = {
-                "kp": g.kp,
-                "ki": g.ki,
-                "kd": g.kd,
-                "derivative_tau_s": g.derivative_tau_s,
-                "max_duty": g.max_duty,
-            }
-            Path(args.write).write_text(
-                json.dumps(
-                    {"gains": [entry if h == args.hinge else None for h in range(pat.n_hinges)]}, indent=1
-                )
-                + "\n"
+            write_controller_gains(args.write, pat.n_hinges, args.hinge, g)
+            print(
+                f'wrote     {args.write} (hinge {args.hinge} of a "controller" object: '
+                "origami run/demo --gains)"
             )
-            print(f'wrote     {args.write} (a program\'s "controller" object)')
     finally:
         reader.close()
     return 0 if check.ok else 1
@@ -751,6 +766,12 @@ def _parser() -> argparse.ArgumentParser:
         help="every heater on one supply of this many watts (default: one supply per heater)",
     )
     robot.add_argument(
+        "--supply-trip-s",
+        type=float,
+        default=float("inf"),
+        help="an overload this long trips the shared supply for 0.3 s (default: it only sags)",
+    )
+    robot.add_argument(
         "--write-calibration", metavar="DB", help="store the sensors' true calibration (device 'sim')"
     )
     robot.add_argument("--quiet", action="store_true", help="print nothing")
@@ -763,6 +784,7 @@ def _parser() -> argparse.ArgumentParser:
             "--max-duty", type=float, default=0.6, help="safety limit on every heater's duty (default 0.6)"
         )
         p.add_argument("--zmq-url", help="use a running meshcat server instead of starting one")
+        p.add_argument("--gains", metavar="FILE", help="PID gains per hinge (origami tune --write)")
 
     run = sub.add_parser(
         "run", help="play a folding program on a robot (closed loop), recording and plotting it"
@@ -780,6 +802,17 @@ def _parser() -> argparse.ArgumentParser:
     dem.add_argument("--headless", action="store_true", help="no live meshcat view (scripts and CI)")
     dem.add_argument("--out", help="directory for demo.jsonl and demo.png (default: a new temporary one)")
     dem.add_argument("--supply-limit-w", type=float, help="share one heater supply of this many watts")
+    dem.add_argument(
+        "--supply-trip-s", type=float, help="an overload this long trips the shared supply (default: never)"
+    )
+    dem.add_argument("--gains", metavar="FILE", help="PID gains per hinge (origami tune --write)")
+    dem.add_argument(
+        "--max-duty",
+        type=float,
+        default=0.6,
+        help="safety limit on every heater's duty (default 0.6; on a shared supply, at most its watts "
+        "over the heaters' total)",
+    )
     dem.set_defaults(run=_cmd_demo)
 
     tune = sub.add_parser("tune", help="relay-test a hinge on the device, propose PID gains and check them")
@@ -804,7 +837,11 @@ def _parser() -> argparse.ArgumentParser:
         "--check-tol-deg", type=float, default=3.0, help="tolerance of the closed-loop check (default 3)"
     )
     tune.add_argument("--max-duty", type=float, default=0.6)
-    tune.add_argument("--write", metavar="FILE", help="write the gains as a program's controller object")
+    tune.add_argument(
+        "--write",
+        metavar="FILE",
+        help="store the hinge's gains in this controller object (other hinges' entries are kept)",
+    )
     tune.set_defaults(run=_cmd_tune)
 
     _segment_parser(sub)

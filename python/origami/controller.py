@@ -22,11 +22,14 @@ is recorded as it arrives with the loop's state (:class:`origami.recording.Recor
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -137,6 +140,11 @@ class StepResult:
         From the step's start to the moment it was settled (the end of its settle window), s.
     status : str
         ``"ok"``, ``"missed"`` (aborted during it) or ``"skipped"`` (never started).
+    swing_deg : float
+        The paper's "mechanical noise", the oscillation about where the hinges settled: for each targeted
+        hinge, the peak-to-peak of its measured angle from the first time it came within tolerance and then
+        reached its settled angle (``reached_deg``) to the step's end, so that an overshoot and what
+        follows count but the approach does not; the largest over the hinges, deg. NaN if none got there.
     """
 
     index: int
@@ -145,6 +153,7 @@ class StepResult:
     error_deg: float
     settle_s: float | None
     status: str
+    swing_deg: float = math.nan
 
 
 @dataclass
@@ -169,21 +178,29 @@ class RunResult:
 
     def table(self) -> str:
         """One row a step: target, reached angle, error, settle time."""
-        rows = ["step  status   targets (deg)              reached (deg)              error   settle"]
+        rows = [
+            "step  status   targets (deg)              reached (deg)              error   settle    swing"
+        ]
         for s in self.steps:
             tg = " ".join("   -  " if t is None else f"{t:6.1f}" for t in s.targets_deg)
             rc = " ".join("   -  " if r is None else f"{r:6.1f}" for r in s.reached_deg)
             err = "   -  " if math.isnan(s.error_deg) else f"{s.error_deg:5.1f}"
-            settle = "   -  " if s.settle_s is None else f"{s.settle_s:5.2f} s"
-            rows.append(f"{s.index:>4}  {s.status:<7}  {tg:<25}  {rc:<25}  {err}   {settle}")
+            settle = "   -   " if s.settle_s is None else f"{s.settle_s:5.2f} s"
+            swing = "  -  " if math.isnan(s.swing_deg) else f"{s.swing_deg:5.1f}"
+            rows.append(f"{s.index:>4}  {s.status:<7}  {tg:<25}  {rc:<25}  {err}   {settle}  {swing}")
         return "\n".join(rows)
 
 
 def gains_for(
-    pattern: Pattern, program: Program | None = None, default: Gains = DEFAULT_GAINS
+    pattern: Pattern,
+    program: Program | None = None,
+    default: Gains = DEFAULT_GAINS,
+    *,
+    controller: dict[str, Any] | None = None,
 ) -> list[Gains]:
-    """Per-hinge gains: the program's ``controller.gains``, else the pattern's ``edges_origami:pid``
-    (``[kp, ki, kd]`` per edge), else ``default``."""
+    """Per-hinge gains: ``controller["gains"]`` (a controller object, as ``origami tune --write`` writes),
+    else the program's ``controller.gains``, else the pattern's ``edges_origami:pid`` (``[kp, ki, kd]`` per
+    edge), else ``default``. Hinges a source leaves ``null`` come from the next one."""
     out = [default] * pattern.n_hinges
     fold = pattern.to_fold()
     pid = fold.get("edges_origami:pid")
@@ -196,9 +213,21 @@ def gains_for(
                 out[h] = Gains(
                     float(g[0]), float(g[1]), float(g[2]), default.derivative_tau_s, default.max_duty
                 )
-    if program is not None and program.controller and program.controller.get("gains") is not None:
-        for h, g in enumerate(program.controller["gains"]):
-            if g is not None:
+    sources = [("the program's controller", program.controller if program is not None else None)]
+    sources.append(("the controller object", controller))
+    for where, source in sources:
+        if not source or source.get("gains") is None:
+            continue
+        entries = source["gains"]
+        if not isinstance(entries, list) or len(entries) != pattern.n_hinges:
+            raise ValueError(
+                f"{where}: gains must be a list of {pattern.n_hinges} entries (one per hinge, null to "
+                f"keep), got {entries!r}"
+            )
+        for h, g in enumerate(entries):
+            if g is None:
+                continue
+            try:
                 out[h] = Gains(
                     float(g["kp"]),
                     float(g["ki"]),
@@ -206,7 +235,55 @@ def gains_for(
                     float(g.get("derivative_tau_s", default.derivative_tau_s)),
                     float(g.get("max_duty", default.max_duty)),
                 )
+            except (TypeError, KeyError, ValueError) as e:
+                raise ValueError(f"{where}: gains[{h}] must have numbers kp, ki, kd, got {g!r}") from e
     return out
+
+
+def swing_deg(
+    trace: np.ndarray, settled: np.ndarray, target: np.ndarray, mask: np.ndarray, tol: float
+) -> float:
+    """A step's oscillation (:attr:`StepResult.swing_deg`) from its measured angles ``trace`` (N, A) rad,
+    the settled angles (A,), the targets (A,) and which hinges are targeted (A,) bool; deg."""
+    out = math.nan
+    for i in np.flatnonzero(mask):
+        y = trace[:, i] if trace.size else np.empty(0)
+        near = np.flatnonzero(np.abs(y - target[i]) <= tol)
+        if near.size == 0:
+            continue
+        side = np.sign(y - settled[i])
+        # From entering the band, on to the first sample at or past the settled angle.
+        after = np.flatnonzero((np.arange(y.size) >= near[0]) & (side != side[near[0]]))
+        seg = y[after[0] :] if after.size else y[near[0] :]
+        out = max(0.0 if math.isnan(out) else out, math.degrees(float(np.ptp(seg))))
+    return out
+
+
+def read_controller(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Reads a controller object file (``{"gains": [...]}``, one entry or null per hinge), as
+    ``origami tune --write`` writes it."""
+    text = Path(path).read_text()
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not JSON ({e})") from None
+    if not isinstance(obj, dict) or not isinstance(obj.get("gains"), list):
+        raise ValueError(f'{path}: a controller object must be {{"gains": [...]}}, got {text[:80]!r}')
+    return obj
+
+
+def write_controller_gains(path: str | os.PathLike[str], n_hinges: int, hinge: int, gains: Gains) -> None:
+    """Sets ``hinge``'s gains in the controller object at ``path``, keeping the other hinges' entries if
+    the file exists, so that tuning each hinge in turn builds up one file."""
+    p = Path(path)
+    entries: list[Any] = [None] * n_hinges
+    if p.exists():
+        old = read_controller(p)["gains"]
+        if len(old) != n_hinges:
+            raise ValueError(f"{path}: holds gains for {len(old)} hinges, the pattern has {n_hinges}")
+        entries = list(old)
+    entries[hinge] = asdict(gains)
+    p.write_text(json.dumps({"gains": entries}, indent=1) + "\n")
 
 
 class Controller:
@@ -430,6 +507,7 @@ class _Run:
         self.last_raw = np.full(n, np.nan)
         self.raw_same_s = np.zeros(n)
         self.pinned_s = np.zeros(n)
+        self.trace: list[np.ndarray] = []
         self.pinned_from = np.zeros(n)
         self.event: str | None = None
         self.initial_errors = ctl.reader.error_replies
@@ -461,6 +539,7 @@ class _Run:
         self.in_tol_since = None
         self.window = []
         self.pinned_s[:] = 0.0
+        self.trace = []
         if k < len(self.program.steps):
             rad, mask, tol, *_ = self.targets()
             # A target at the spring's rest angle is reached by switching the heater off: the spring alone
@@ -600,6 +679,7 @@ class _Run:
             return False
         rad, mask, tol, settle, timeout = self.targets()
         err = np.where(mask, y - rad, 0.0)
+        self.trace.append(y.copy())
         within = bool(np.all(np.abs(err) <= tol))
         if within:
             if self.in_tol_since is None:
@@ -640,6 +720,7 @@ class _Run:
         res.error_deg = float(errs.max()) if errs.size else 0.0
         res.settle_s = settle
         res.status = status
+        res.swing_deg = swing_deg(np.array(self.trace), y, rad, mask, self.targets()[2])
 
     def check_stall(self, err: np.ndarray, mask: np.ndarray, tol: float, dt: float) -> None:
         ctl = self.ctl

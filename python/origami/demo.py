@@ -350,9 +350,14 @@ def demo(
     out_dir: str | os.PathLike[str] | None = None,
     progress: Any = sys.stdout,
     sim_args: list[str] | None = None,
+    controller: dict[str, Any] | None = None,
+    limits: SafetyLimits | None = None,
 ) -> tuple[RunResult, Program, Path]:
     """Starts the simulated robot, plays :func:`demo_program` on it and returns the result, the program
-    and the output directory (recording ``demo.jsonl``, plot ``demo.png``)."""
+    and the output directory (recording ``demo.jsonl``, plot ``demo.png``). ``controller`` is a controller
+    object (``{"gains": [...]}``, :func:`origami.controller.read_controller`) whose gains replace the
+    defaults; ``limits`` replace the default safety limits; ``sim_args`` are extra ``origami sim-robot``
+    options."""
     pat = load_pattern(pattern)
     name = Path(pattern).name.removesuffix(".fold")
     program = demo_program(pat, name)
@@ -369,6 +374,8 @@ def demo(
                 out_dir=out,
                 stem="demo",
                 viewer=not headless,
+                gains=gains_for(pat, program, controller=controller),
+                limits=limits,
                 progress=progress,
             )
         finally:

@@ -77,7 +77,8 @@ class RobotModel:
     supply_limit_w : float
         Total heater power of the shared supply, W (``inf``, the default, gives each heater its own).
     supply_trip_s, supply_retry_s : float
-        The shared supply's overload trip time and retry wait, s.
+        The shared supply's overload trip time (``inf``, the default: a current-limited supply that only
+        sags) and its retry wait, s.
     seed : int
         Seed of the sensor noise and the fabrication spread.
     sma : dict, optional
@@ -96,7 +97,7 @@ class RobotModel:
         substeps: int = 2,
         strength: npt.ArrayLike | None = None,
         supply_limit_w: float = math.inf,
-        supply_trip_s: float = 0.05,
+        supply_trip_s: float = math.inf,
         supply_retry_s: float = 0.3,
         seed: int = 0,
         sma: dict[str, float] | None = None,

@@ -188,8 +188,9 @@ impl PidBank {
 /// The simulated robot's SMA torsional actuators, one per actuated hinge, on one heater supply.
 ///
 /// Each step: the supply gives each heater its duty, or less when the total demand is over
-/// ``supply_limit_w`` (it sags, every heater by the same fraction; overloaded for ``supply_trip_s`` it
-/// cuts out for ``supply_retry_s``, then retries). The heater's power warms the actuator toward
+/// ``supply_limit_w``: it sags, every heater by the same fraction, as a current-limited supply does. With a
+/// finite ``supply_trip_s``, an overload that long cuts the output for ``supply_retry_s``, then it retries
+/// (hiccup mode); the default ``inf`` never trips. The heater's power warms the actuator toward
 /// ``ambient_c + duty * heater_power_w * thermal_resistance_k_per_w`` with time constant ``thermal_tau_s``.
 /// The austenite fraction follows the temperature with hysteresis: it rises along the heating branch
 /// (``austenite_start_c`` to ``austenite_finish_c``) and falls along the cooling branch
@@ -204,6 +205,9 @@ impl PidBank {
 ///     Per-actuator multiplier of ``stiffness_n_m_per_rad`` (fabrication spread), default all 1.
 /// supply_limit_w : float, W
 ///     Total heater power the shared supply gives; ``inf`` (default) means a supply per heater.
+/// supply_trip_s, supply_retry_s : float, s
+///     How long an overload lasts before the supply trips (``inf``, the default: never), and how long it
+///     then stays off.
 ///
 /// The other keywords are the model's parameters (SI, deg C), defaults as in ``docs/control.md``.
 #[pyclass(module = "origami._core", frozen)]
@@ -218,7 +222,7 @@ impl SmaActuators {
         n, *, ambient_c=25.0, heater_power_w=1.0, thermal_resistance_k_per_w=100.0, thermal_tau_s=0.8,
         austenite_start_c=45.0, austenite_finish_c=75.0, martensite_start_c=55.0, martensite_finish_c=35.0,
         stiffness_n_m_per_rad=2.5e-3, memory_angle_rad=std::f64::consts::PI, strength=None,
-        supply_limit_w=f64::INFINITY, supply_trip_s=0.05, supply_retry_s=0.3
+        supply_limit_w=f64::INFINITY, supply_trip_s=f64::INFINITY, supply_retry_s=0.3
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(

@@ -109,13 +109,14 @@ fn smoothstep(x: f64) -> f64 {
 }
 
 /// A supply shared by every heater: at most `limit_w` in total. Over the limit it sags (every heater gets
-/// the same fraction of its demand); overloaded for `trip_s` its protection cuts the output for `retry_s`
-/// and then retries (a bench supply's hiccup mode).
+/// the same fraction of its demand, as a current-limited bench supply does). With a finite `trip_s`, an
+/// overload that lasts `trip_s` makes its protection cut the output for `retry_s`, and then it retries (a
+/// wall adapter's hiccup mode); an infinite `trip_s` never trips.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Supply {
     /// Total power available, W (infinite: one supply per heater).
     pub limit_w: f64,
-    /// How long an overload lasts before the output trips, s.
+    /// How long an overload lasts before the output trips, s (infinite: it only sags).
     pub trip_s: f64,
     /// How long the output stays off after a trip, s.
     pub retry_s: f64,
@@ -126,12 +127,12 @@ impl Supply {
     pub fn unlimited() -> Self {
         Self {
             limit_w: f64::INFINITY,
-            trip_s: 0.05,
+            trip_s: f64::INFINITY,
             retry_s: 0.3,
         }
     }
 
-    /// Checks: `limit_w` > 0 (may be infinite), `trip_s` and `retry_s` finite and >= 0.
+    /// Checks: `limit_w` > 0 and `trip_s` >= 0 (either may be infinite), `retry_s` finite and >= 0.
     pub fn check(&self) -> Result<(), ControlError> {
         check_setting(
             "supply_limit_w",
@@ -139,9 +140,18 @@ impl Supply {
             self.limit_w > 0.0,
             "must be > 0 (inf: no limit)",
         )?;
-        for (name, v) in [("supply_trip_s", self.trip_s), ("supply_retry_s", self.retry_s)] {
-            check_setting(name, v, v.is_finite() && v >= 0.0, "must be finite and >= 0")?;
-        }
+        check_setting(
+            "supply_trip_s",
+            self.trip_s,
+            self.trip_s >= 0.0,
+            "must be >= 0 (inf: never trips)",
+        )?;
+        check_setting(
+            "supply_retry_s",
+            self.retry_s,
+            self.retry_s.is_finite() && self.retry_s >= 0.0,
+            "must be finite and >= 0",
+        )?;
         Ok(())
     }
 }

@@ -117,6 +117,27 @@ fn transformation_has_hysteresis() {
 }
 
 #[test]
+fn current_limited_supply_sags_and_never_trips() {
+    let supply = Supply {
+        limit_w: 1.0,
+        ..Supply::unlimited()
+    };
+    let mut s = sma(supply, 3);
+    let mut t = [0.0; 3];
+    for _ in 0..1000 {
+        s.step(&[0.6; 3], &[0.0; 3], 0.01, &mut t).expect("valid");
+    }
+    assert_eq!(s.supply_trips(), 0);
+    assert!(s.supply_on());
+    for d in s.delivered() {
+        assert!((d - 1.0 / 3.0).abs() < 1e-12, "{d}");
+    }
+    // Demand within the limit is delivered in full.
+    s.step(&[0.3, 0.2, 0.1], &[0.0; 3], 0.01, &mut t).expect("valid");
+    assert_eq!(s.delivered(), &[0.3, 0.2, 0.1]);
+}
+
+#[test]
 fn shared_supply_sags_then_trips_and_retries() {
     let supply = Supply {
         limit_w: 1.0,

@@ -470,10 +470,13 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 JointRef::Impulse(_) => None,
             })
             .collect();
-        // First pass: collapse fixed roots so that the DoF indices are final.
+        // First pass: collapse fixed roots so that the DoF indices are final. rapier gives every angular
+        // DoF a damping of 0.1 N m s/rad, which on the free root of an unanchored sheet would all but stop
+        // it turning: clear them all, then set each hinge's own below.
         for (_, handle) in &handles {
             if let Some((mb, _)) = multibody_joints.get_mut(*handle) {
                 mb.forward_kinematics(&bodies, true);
+                mb.damping_mut().fill(0.0);
             }
         }
         for (h, handle) in &handles {

@@ -168,3 +168,37 @@ fn bad_settings_are_named() {
     let err = sim.set_hinge_targets(&[0.0, 0.0]).unwrap_err();
     assert!(err.to_string().contains("expected 3"), "{err}");
 }
+
+#[test]
+fn a_free_sheet_turns_alike_in_both_joint_modes() {
+    // An unanchored tetra4 in zero gravity, folded by its own springs: the tiles turn about their common
+    // centre of mass, root tile included, whichever way the hinges are built. rapier's default damping on
+    // a multibody's free root would hold the root tile nearly still.
+    let pat = bundled("tetra4");
+    let h = pat.n_hinges();
+    let root_turn = |mode: JointMode| {
+        let mut sim = Simulation::new(
+            &pat,
+            Settings {
+                joint_mode: mode,
+                anchors: vec![],
+                initial_angles: Some(vec![0.0; h]),
+                ..no_gravity()
+            },
+        )
+        .unwrap();
+        // One flap folds; the root tile turns the other way.
+        let mut k = vec![0.0; h];
+        k[0] = 1e-3;
+        sim.set_hinge_springs(&k, &vec![1.0; h]).unwrap();
+        sim.step(5).unwrap();
+        let r = sim.tile_poses()[0].rotation;
+        ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
+    };
+    let (multibody, impulse) = (root_turn(JointMode::Multibody), root_turn(JointMode::Impulse));
+    assert!(impulse > 0.05, "the root tile turns by {impulse} rad");
+    assert!(
+        (multibody - impulse).abs() < 0.1 * impulse,
+        "root tile turned {multibody} rad (multibody) and {impulse} rad (impulse)"
+    );
+}

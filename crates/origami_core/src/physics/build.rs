@@ -442,6 +442,8 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             rest,
             drive: Drive::None,
             angle: initial[h],
+            limits,
+            limit_armed: true,
             joint: joint_ref,
         });
     }

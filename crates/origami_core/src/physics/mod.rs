@@ -275,6 +275,10 @@ struct HingeJoint {
     drive: Drive,
     /// Unwrapped angle and its last wrapped reading.
     angle: f64,
+    /// Joint limits, rad, and whether the multibody joint's limit row is armed (see
+    /// [`Simulation::arm_limits`]).
+    limits: [f64; 2],
+    limit_armed: bool,
     joint: JointRef,
 }
 
@@ -656,13 +660,14 @@ impl Simulation {
             JointRef::Multibody(handle) => {
                 if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
                     if let Some(link) = mb.link_mut(link) {
-                        set(
-                            &mut link.joint.data,
-                            target,
-                            k,
-                            c,
-                            if k > 0.0 { s.actuator_max_torque_n_m } else { 0.0 },
-                        );
+                        if k > 0.0 {
+                            set(&mut link.joint.data, target, k, c, s.actuator_max_torque_n_m);
+                        } else {
+                            // No motor at all rather than an idle one: rapier builds every multibody
+                            // motor row at every solver iteration, with a solve of the mass matrix, even at
+                            // zero gains (and with a non-zero force limit an idle motor brakes).
+                            link.joint.data.motor_axes.remove(JointAxesMask::ANG_X);
+                        }
                     }
                 }
             }
@@ -781,6 +786,7 @@ impl Simulation {
             }
             self.apply_torques();
             self.apply_drag();
+            self.arm_limits();
             for tip in &self.fingertips {
                 tip.drive(alpha, dt, &self.settings, &mut self.bodies);
             }
@@ -955,6 +961,40 @@ impl Simulation {
         if let Some(&handle) = self.component_multibody.get(&component) {
             if let Some((mb, _)) = self.multibody_joints.get_mut(handle) {
                 mb.generalized_velocity_mut().scale_mut(factor);
+            }
+        }
+    }
+
+    /// Arms the limit row of a multibody hinge only while its limit is within reach of this substep.
+    ///
+    /// rapier builds a multibody's limit rows at every solver iteration, each with a solve of the dense
+    /// mass matrix, even when the joint is far inside its range, where the row cannot act (its impulse
+    /// bounds are zero until the limit is passed). A hinge is armed when it is within
+    /// `LIMIT_REACH_RAD` plus twice the substep's travel at its current speed of a limit, so the row is
+    /// there whenever the hinge could pass a limit in this substep.
+    fn arm_limits(&mut self) {
+        const LIMIT_REACH_RAD: f64 = 0.1;
+        let dt = self.params.dt;
+        for h in 0..self.hinges.len() {
+            let JointRef::Multibody(handle) = self.hinges[h].joint else {
+                continue;
+            };
+            let hinge = &self.hinges[h];
+            let reach = LIMIT_REACH_RAD + 2.0 * self.hinge_velocity(h).abs() * dt;
+            let [lo, hi] = hinge.limits;
+            let armed = hinge.angle - lo < reach || hi - hinge.angle < reach;
+            if armed == hinge.limit_armed {
+                continue;
+            }
+            if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
+                if let Some(link) = mb.link_mut(link) {
+                    if armed {
+                        link.joint.data.limit_axes.insert(JointAxesMask::ANG_X);
+                    } else {
+                        link.joint.data.limit_axes.remove(JointAxesMask::ANG_X);
+                    }
+                    self.hinges[h].limit_armed = armed;
+                }
             }
         }
     }

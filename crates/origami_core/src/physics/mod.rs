@@ -965,20 +965,17 @@ impl Simulation {
         }
     }
 
-    /// Arms the limit row of a multibody hinge only while its limit is within reach of this substep.
+    /// Arms a hinge's limit row only while its limit is within reach of this substep.
     ///
-    /// rapier builds a multibody's limit rows at every solver iteration, each with a solve of the dense
-    /// mass matrix, even when the joint is far inside its range, where the row cannot act (its impulse
-    /// bounds are zero until the limit is passed). A hinge is armed when it is within
+    /// rapier builds every joint's limit row at every solver iteration (on a multibody, each with a solve
+    /// of the dense mass matrix), even when the joint is far inside its range, where the row cannot act
+    /// (its impulse bounds are zero until the limit is passed). A hinge is armed when it is within
     /// `LIMIT_REACH_RAD` plus twice the substep's travel at its current speed of a limit, so the row is
     /// there whenever the hinge could pass a limit in this substep.
     fn arm_limits(&mut self) {
         const LIMIT_REACH_RAD: f64 = 0.1;
         let dt = self.params.dt;
         for h in 0..self.hinges.len() {
-            let JointRef::Multibody(handle) = self.hinges[h].joint else {
-                continue;
-            };
             let hinge = &self.hinges[h];
             let reach = LIMIT_REACH_RAD + 2.0 * self.hinge_velocity(h).abs() * dt;
             let [lo, hi] = hinge.limits;
@@ -986,15 +983,24 @@ impl Simulation {
             if armed == hinge.limit_armed {
                 continue;
             }
-            if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
-                if let Some(link) = mb.link_mut(link) {
-                    if armed {
-                        link.joint.data.limit_axes.insert(JointAxesMask::ANG_X);
-                    } else {
-                        link.joint.data.limit_axes.remove(JointAxesMask::ANG_X);
-                    }
-                    self.hinges[h].limit_armed = armed;
+            let data = match hinge.joint {
+                JointRef::Multibody(handle) => self
+                    .multibody_joints
+                    .get_mut(handle)
+                    .and_then(|(mb, link)| mb.link_mut(link))
+                    .map(|link| &mut link.joint.data),
+                JointRef::Impulse(handle) => self
+                    .impulse_joints
+                    .get_mut(handle, false)
+                    .map(|joint| &mut joint.data),
+            };
+            if let Some(data) = data {
+                if armed {
+                    data.limit_axes.insert(JointAxesMask::ANG_X);
+                } else {
+                    data.limit_axes.remove(JointAxesMask::ANG_X);
                 }
+                self.hinges[h].limit_armed = armed;
             }
         }
     }

@@ -217,7 +217,7 @@ fn limited_strip() -> crate::pattern::Pattern {
 #[test]
 fn hinge_limits_stop_a_spring_in_both_joint_modes() {
     // Springs pull both hinges toward 90 deg from flat; the 30 deg limits stop them. The stiff spring
-    // swings the hinges into their limits fast, which the multibody's limit rows (armed only near a
+    // swings the hinges into their limits fast, which the limit rows (armed only near a
     // limit) must catch within the substep. Measured: the multibody settles at 30.01 and 31.11 deg (the
     // same to 0.01 deg with its limit rows always armed); impulse joints overshoot to 33.4 deg and
     // settle at 30.0 under the soft spring, and give way to 35.1 deg under the stiff one (not tested).

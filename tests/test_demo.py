@@ -36,3 +36,44 @@ def test_demo_headless_reaches_every_paper_target(tmp_path):
         tail = rec.t_s[idx] >= rec.t_s[idx[-1]] - held
         err = np.degrees(np.abs(rec.angles_rad[idx][tail] - sp))
         assert np.nanmax(err) <= 5.0, (k, np.nanmax(err))
+
+
+def test_demo_headless_dual_tetra_closes_both_tetrahedra(tmp_path):
+    """Fig. 14 on the simulated robot: each module folds its free flaps, then the two joined flaps close
+    both tetrahedra together; every step within 5 deg of its own targets over its settle window."""
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "origami",
+            "demo",
+            "--headless",
+            "--pattern",
+            "dual_tetra",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = proc.stdout
+    assert "Fig. 14: the joined flaps close both tetrahedra" in out and "result    done" in out
+    rows = [line.split() for line in out.splitlines() if line[:4].strip().isdigit() and " ok " in line]
+    assert len(rows) == 3
+    rec = read_recording(tmp_path / "demo.jsonl")
+    assert not rec.truncated
+    program = rec.header["metadata"]["program"]
+    final = program["steps"][-1]["targets_deg"]
+    assert final[:6] == [109.5] * 6 and final[6] is None  # both tetrahedra; the joining hinge is passive
+    steps = np.array([-1 if c is None or c.get("step") is None else c["step"] for c in rec.control])
+    for k, step in enumerate(program["steps"]):
+        idx = np.flatnonzero(steps == k)
+        sp = np.radians([np.nan if v is None else v for v in step["targets_deg"]])
+        held = rec.control[idx[-1]]["settled_s"]
+        assert held >= 0.95
+        tail = rec.t_s[idx] >= rec.t_s[idx[-1]] - held
+        err = np.degrees(np.abs(rec.angles_rad[idx][tail] - sp))
+        assert np.nanmax(err) <= 5.0, (k, np.nanmax(err))
+    assert np.all(np.isfinite(rec.angles_rad[:, 6]))  # the passive joining hinge is read throughout

@@ -346,13 +346,18 @@ fn derive_edges(faces: &[Vec<usize>]) -> Vec<[usize; 2]> {
     edges
 }
 
-/// For each edge, the faces on it with the direction each runs along it (true: from `edge[0]` to `edge[1]`).
-fn edge_faces(faces: &[Vec<usize>], edges: &[[usize; 2]]) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
-    let lookup: HashMap<(usize, usize), usize> = edges
+/// Each edge's index under its unordered vertex pair `(min, max)`.
+pub(crate) fn edge_lookup(edges: &[[usize; 2]]) -> HashMap<(usize, usize), usize> {
+    edges
         .iter()
         .enumerate()
         .map(|(e, &[a, b])| ((a.min(b), a.max(b)), e))
-        .collect();
+        .collect()
+}
+
+/// For each edge, the faces on it with the direction each runs along it (true: from `edge[0]` to `edge[1]`).
+fn edge_faces(faces: &[Vec<usize>], edges: &[[usize; 2]]) -> Result<Vec<Vec<(usize, bool)>>, PatternError> {
+    let lookup = edge_lookup(edges);
     let mut out = vec![Vec::new(); edges.len()];
     for (f, face) in faces.iter().enumerate() {
         for (i, &u) in face.iter().enumerate() {

@@ -9,6 +9,7 @@
 //! - Bad input is a [`PatternError`] naming the element and the reason.
 
 mod fold;
+pub(crate) use fold::edge_lookup;
 mod geometry;
 #[cfg(test)]
 mod tests;

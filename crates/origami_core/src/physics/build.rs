@@ -12,6 +12,7 @@ use super::{
 };
 use crate::kinematics::Kinematics;
 use crate::math::{newell_normal, Mat3, Rigid, Vec3};
+use crate::pattern::edge_lookup;
 use crate::pattern::{HingeKind, Pattern};
 
 fn bad(name: &'static str, value: impl ToString, reason: &'static str) -> PhysicsError {
@@ -116,9 +117,11 @@ fn validate(settings: &Settings, n_tiles: usize, n_hinges: usize) -> Result<(), 
     Ok(())
 }
 
-/// A convex piece of a tile: its polygon (pattern frame), the face it comes from and its area.
+/// A convex piece of a tile: its polygon (pattern frame) and the pattern vertex at each corner, the face it
+/// comes from and its area.
 struct Piece {
     polygon: Vec<Vec3>,
+    vertices: Vec<usize>,
     normal: Vec3,
     face: usize,
     area: f64,
@@ -140,8 +143,9 @@ fn is_convex(points: &[Vec3], normal: &Vec3) -> bool {
     })
 }
 
-/// Ear clipping of a simple counter-clockwise polygon (about `normal`) into triangles.
-fn triangulate(points: &[Vec3], normal: &Vec3) -> Vec<[Vec3; 3]> {
+/// Ear clipping of a simple counter-clockwise polygon (about `normal`) into triangles, as indices into
+/// `points`.
+fn triangulate(points: &[Vec3], normal: &Vec3) -> Vec<[usize; 3]> {
     let mut idx: Vec<usize> = (0..points.len()).collect();
     let mut out = Vec::new();
     let mut guard = 0;
@@ -165,7 +169,7 @@ fn triangulate(points: &[Vec3], normal: &Vec3) -> Vec<[Vec3; 3]> {
                     .all(|(u, v)| (*v - *u).cross(&(p - *u)).dot(normal) >= 0.0)
             });
             if !inside {
-                out.push([a, b, c]);
+                out.push([ia, ib, ic]);
                 idx.remove(i);
                 clipped = true;
                 break;
@@ -176,7 +180,7 @@ fn triangulate(points: &[Vec3], normal: &Vec3) -> Vec<[Vec3; 3]> {
         }
     }
     if idx.len() == 3 {
-        out.push([points[idx[0]], points[idx[1]], points[idx[2]]]);
+        out.push([idx[0], idx[1], idx[2]]);
     }
     out
 }
@@ -185,7 +189,8 @@ fn tile_pieces(pattern: &Pattern, tile: usize) -> Result<Vec<Piece>, PhysicsErro
     let vs = pattern.vertices();
     let mut pieces = Vec::new();
     for &f in &pattern.tile_faces()[tile] {
-        let polygon: Vec<Vec3> = pattern.faces()[f].iter().map(|&v| vs[v]).collect();
+        let face = &pattern.faces()[f];
+        let polygon: Vec<Vec3> = face.iter().map(|&v| vs[v]).collect();
         let normal = newell_normal(polygon.iter());
         if normal.norm() < 1e-300 {
             return Err(PhysicsError::Geometry {
@@ -198,15 +203,18 @@ fn tile_pieces(pattern: &Pattern, tile: usize) -> Result<Vec<Piece>, PhysicsErro
             let area = polygon_area(&polygon, &normal);
             pieces.push(Piece {
                 polygon,
+                vertices: face.clone(),
                 normal,
                 face: f,
                 area,
             });
         } else {
             for tri in triangulate(&polygon, &normal) {
-                let area = polygon_area(&tri, &normal);
+                let corners: Vec<Vec3> = tri.iter().map(|&i| polygon[i]).collect();
+                let area = polygon_area(&corners, &normal);
                 pieces.push(Piece {
-                    polygon: tri.to_vec(),
+                    polygon: corners,
+                    vertices: tri.iter().map(|&i| face[i]).collect(),
                     normal,
                     face: f,
                     area,
@@ -281,7 +289,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         },
         InteractionTestMode::And,
     );
-    let edges = collider::edge_index(pattern);
+    let edges = edge_lookup(pattern.edges());
     let mut tile_body = Vec::with_capacity(n_tiles);
     let mut tile_centroid = Vec::with_capacity(n_tiles);
     let mut extent_sum = 0.0;
@@ -312,8 +320,8 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 pattern,
                 &edges,
                 tile,
-                piece.face,
                 &piece.polygon,
+                &piece.vertices,
                 &piece.normal,
                 thickness,
                 &centroid,

@@ -24,28 +24,15 @@ enum EdgeKind {
     Internal,
 }
 
-/// Maps each unordered vertex pair of the pattern's edges to the edge index.
-pub(super) fn edge_index(pattern: &Pattern) -> HashMap<(usize, usize), usize> {
-    pattern
-        .edges()
-        .iter()
-        .enumerate()
-        .map(|(e, &[a, b])| ((a.min(b), a.max(b)), e))
-        .collect()
-}
-
 fn edge_kind(
     pattern: &Pattern,
     edges: &HashMap<(usize, usize), usize>,
     tile: usize,
-    a: Option<usize>,
-    b: Option<usize>,
+    a: usize,
+    b: usize,
 ) -> EdgeKind {
-    let (Some(a), Some(b)) = (a, b) else {
-        return EdgeKind::Internal; // a diagonal of a split face
-    };
     let Some(&e) = edges.get(&(a.min(b), a.max(b))) else {
-        return EdgeKind::Internal;
+        return EdgeKind::Internal; // a diagonal of a split face
     };
     if pattern.edge_hinges()[e].is_some() {
         return EdgeKind::Hinge;
@@ -92,34 +79,25 @@ fn inset_edges(points: &[Vec3], normal: &Vec3, insets: &[f64]) -> Vec<Vec3> {
         .collect()
 }
 
-/// The collider hull points of one convex piece (`polygon`, a part of `face`) of `tile`, in the tile body's
-/// frame (pattern frame minus `centroid`): three layers (the lower face, the mid-plane and the upper face)
-/// with the edge shaping above.
+/// The collider hull points of one convex piece of `tile` (`polygon`, with the pattern vertex `vertices[i]`
+/// at `polygon[i]`), in the tile body's frame (pattern frame minus `centroid`): three layers (the lower
+/// face, the mid-plane and the upper face) with the edge shaping above. `edges` is
+/// [`crate::pattern::edge_lookup`] of the pattern's edges.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn piece_hull_points(
     pattern: &Pattern,
     edges: &HashMap<(usize, usize), usize>,
     tile: usize,
-    face: usize,
     polygon: &[Vec3],
+    vertices: &[usize],
     normal: &Vec3,
     thickness: f64,
     centroid: &Vec3,
     settings: &Settings,
 ) -> Vec<super::Vector> {
     let n = polygon.len();
-    // Pieces copy the face's vertex positions, so an exact match finds each point's pattern vertex.
-    let vertex_ids: Vec<Option<usize>> = polygon
-        .iter()
-        .map(|p| {
-            pattern.faces()[face]
-                .iter()
-                .copied()
-                .find(|&v| pattern.vertices()[v] == *p)
-        })
-        .collect();
     let kinds: Vec<EdgeKind> = (0..n)
-        .map(|i| edge_kind(pattern, edges, tile, vertex_ids[i], vertex_ids[(i + 1) % n]))
+        .map(|i| edge_kind(pattern, edges, tile, vertices[i], vertices[(i + 1) % n]))
         .collect();
     let bevel = 0.5 * thickness / (0.5 * settings.seam_angle_rad).tan();
     let layer = |seam: f64| -> Vec<f64> {

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -136,9 +136,29 @@ def _write_true_calibration(true: CalibrationDB, path: str) -> Path:
     return db.save(path)
 
 
-def _cmd_sim_device(args: argparse.Namespace) -> int:
+def _serve(board: Any, header: list[str], stats: Callable[[], str], *, quiet: bool = False) -> int:
+    """Prints ``header``, serves a simulated board until Ctrl-C or SIGTERM, then closes it and prints
+    ``stats()``."""
+    import signal
     import time
 
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        if not quiet:
+            print("\n".join(header))
+        sys.stdout.flush()
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        board.close()
+        if not quiet:
+            print(stats())
+    return 0
+
+
+def _cmd_sim_device(args: argparse.Namespace) -> int:
     from origami.simdevice import SimulatedSheet
 
     sim = SimulatedSheet(
@@ -152,31 +172,25 @@ def _cmd_sim_device(args: argparse.Namespace) -> int:
     if args.write_calibration:
         saved = _write_true_calibration(sim.true_calibration(), args.write_calibration)
         print(f"wrote     {saved} (device 'sim', the sensors' true values)")
-    try:
-        print(f"port      {sim.port_path}")
-        print(f"link      {sim.link_path}")
-        print(f"motion    {sim.motion.name} ({sim.motion.duration_s:g} s, looping): {sim.motion.description}")
-        rate = f"{sim.rate_hz} Hz from start" if sim.rate_hz else "after a STREAM command"
-        print(f"stream    {rate}; Ctrl-C stops")
-        sys.stdout.flush()
-        while True:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        sim.close()
+    rate = f"{sim.rate_hz} Hz from start" if sim.rate_hz else "after a STREAM command"
+    header = [
+        f"port      {sim.port_path}",
+        f"link      {sim.link_path}",
+        f"motion    {sim.motion.name} ({sim.motion.duration_s:g} s, looping): {sim.motion.description}",
+        f"stream    {rate}; Ctrl-C stops",
+    ]
+
+    def stats() -> str:
         s = sim.stats
-        print(
+        return (
             f"stats     {s.frames_sent} frames sent, {s.frames_dropped} dropped, {s.commands} commands OK, "
             f"{s.errors} ERR, {s.watchdog_trips} watchdog trip(s)"
         )
-    return 0
+
+    return _serve(sim, header, stats)
 
 
 def _cmd_sim_robot(args: argparse.Namespace) -> int:
-    import signal
-    import time
-
     from origami.simrobot import SimulatedRobot
 
     robot = SimulatedRobot(
@@ -189,34 +203,22 @@ def _cmd_sim_robot(args: argparse.Namespace) -> int:
     )
     if args.write_calibration:
         _write_true_calibration(robot.true_calibration(), args.write_calibration)
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    try:
-        if not args.quiet:
-            print(f"port      {robot.port_path}")
-            print(f"link      {robot.link_path}")
-            supply = (
-                "one per heater"
-                if args.supply_limit_w == float("inf")
-                else f"shared, {args.supply_limit_w:g} W"
-            )
-            print(
-                f"robot     {args.pattern}: {robot.robot.actuated_hinges.size} SMA hinges, supply {supply}; "
-                "Ctrl-C stops"
-            )
-        sys.stdout.flush()
-        while True:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        robot.close()
-        if not args.quiet:
-            s = robot.stats
-            print(
-                f"stats     {s.frames_sent} frames, {s.commands} commands OK, {s.errors} ERR, "
-                f"{s.watchdog_trips} watchdog trip(s)"
-            )
-    return 0
+    supply = "one per heater" if args.supply_limit_w == float("inf") else f"shared, {args.supply_limit_w:g} W"
+    header = [
+        f"port      {robot.port_path}",
+        f"link      {robot.link_path}",
+        f"robot     {args.pattern}: {robot.robot.actuated_hinges.size} SMA hinges, supply {supply}; "
+        "Ctrl-C stops",
+    ]
+
+    def stats() -> str:
+        s = robot.stats
+        return (
+            f"stats     {s.frames_sent} frames, {s.commands} commands OK, {s.errors} ERR, "
+            f"{s.watchdog_trips} watchdog trip(s)"
+        )
+
+    return _serve(robot, header, stats, quiet=args.quiet)
 
 
 def _limits(args: argparse.Namespace) -> Any:
@@ -225,16 +227,16 @@ def _limits(args: argparse.Namespace) -> Any:
     return SafetyLimits(max_duty=args.max_duty)
 
 
-def _gains(args: argparse.Namespace, pattern: Any, program: Any) -> Any:
-    from origami.controller import gains_for, read_controller
+def _controller(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The controller object of ``--gains``, if given."""
+    from origami.controller import read_controller
 
-    if args.gains is None:
-        return None
-    return gains_for(pattern, program, controller=read_controller(args.gains))
+    return None if args.gains is None else read_controller(args.gains)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from origami.calibration import CalibrationDB
+    from origami.controller import gains_for
     from origami.demo import play, summary
     from origami.program import Program
 
@@ -250,7 +252,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out_dir=args.out,
         stem=Path(args.program).stem,
         viewer=not args.headless,
-        gains=_gains(args, pat, program),
+        gains=gains_for(pat, program, controller=_controller(args)),
         limits=_limits(args),
         zmq_url=args.zmq_url,
     )
@@ -265,17 +267,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     extra = [] if args.supply_limit_w is None else ["--supply-limit-w", str(args.supply_limit_w)]
     if args.supply_trip_s is not None:
         extra += ["--supply-trip-s", str(args.supply_trip_s)]
-    controller = None
-    if args.gains is not None:
-        from origami.controller import read_controller
-
-        controller = read_controller(args.gains)
     result, program, out = demo(
         args.pattern,
         headless=args.headless,
         out_dir=args.out,
         sim_args=extra,
-        controller=controller,
+        controller=_controller(args),
         limits=_limits(args),
     )
     print(summary(result, program))

@@ -213,8 +213,10 @@ def gains_for(
                 out[h] = Gains(
                     float(g[0]), float(g[1]), float(g[2]), default.derivative_tau_s, default.max_duty
                 )
-    sources = [("the program's controller", program.controller if program is not None else None)]
-    sources.append(("the controller object", controller))
+    sources = [
+        ("the program's controller", program.controller if program is not None else None),
+        ("the controller object", controller),
+    ]
     for where, source in sources:
         if not source or source.get("gains") is None:
             continue

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import origami
+from origami.generate import miura_ori
 from origami.simulate import meeting_gaps, meeting_pairs, vertex_positions
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
@@ -210,13 +211,14 @@ def test_bad_commands_name_what_is_wrong() -> None:
 def test_joint_modes_agree_on_a_quiet_fold() -> None:
     pat = origami.load_pattern("tetra4")
     final = []
-    for mode in ("multibody", "impulse"):
+    for mode in ("multibody", "impulse", "projected"):
         sim = origami.Simulation(pat, joint_mode=mode, initial_angles=np.zeros(3))
         assert sim.joint_mode == mode
         sim.set_hinge_targets(pat.hinge_fold_angles)
         sim.step(90)
         final.append(sim.hinge_angles())
     np.testing.assert_allclose(final[0], final[1], atol=np.radians(1.0))
+    np.testing.assert_allclose(final[0], final[2], atol=np.radians(1.0))
     assert origami.Simulation(pat).joint_mode == "multibody"
 
 
@@ -234,6 +236,29 @@ def test_loops_stay_closed_through_a_60_s_fold_and_release(name: str) -> None:
     assert np.degrees(r["fold_error_rad"]) < 2.0  # the springs really folded the sheet
     assert r["gap_m"] < 0.1e-3
     assert np.degrees(r["angle_rad"]) < 0.5
+
+
+def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
+    # The large-sheet case, at the projected mode's 2 solver iterations: a 16 x 16 Miura sheet hangs
+    # from its anchored root tile under gravity while 0.01 N m/rad springs fold it toward a 60 deg Miura
+    # state. Impulse joints alone let the hinges at the anchor, which carry the whole sheet, open by
+    # millimetres.
+    flat = origami.Pattern.from_fold(miura_ori(16, 16, fold_deg=0.0))
+    target = origami.Pattern.from_fold(miura_ori(16, 16, fold_deg=60.0)).hinge_fold_angles
+    h = flat.n_hinges
+    result = {}
+    for mode in ("impulse", "projected"):
+        sim = origami.Simulation(
+            flat, joint_mode=mode, initial_angles=np.zeros(h), substeps=8, solver_iterations=2
+        )
+        sim.set_hinge_springs(stiffness=np.full(h, 0.01), rest=target)
+        gap = 0.0
+        for _ in range(30):
+            sim.step(1)
+            gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+        result[mode] = (gap, np.degrees(sim.closure_errors()[:, 1].max()))
+    assert result["impulse"][0] > 1e-3
+    assert result["projected"][0] < 0.1e-3 and result["projected"][1] < 0.5
 
 
 def test_soft_miura_stays_closed_at_16_substeps() -> None:

@@ -17,8 +17,10 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// Each tile is a dynamic body whose collider is its polygon extruded by its thickness. The BFS tree of
 /// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge an impulse joint; with
-/// ``joint_mode="auto"`` patterns over 128 tiles use impulse joints throughout, which scale linearly (see
-/// ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
+/// ``joint_mode="auto"`` patterns over 128 tiles use impulse joints throughout, which scale linearly.
+/// ``"projected"`` adds, after every substep, a sparse direct solve that moves the tiles back onto every
+/// hinge constraint: on large sheets with ``solver_iterations=2`` it keeps the loops closed to about
+/// 0.1 mm where impulse joints open by millimetres (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
 /// default the root tile is anchored where the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there
 /// is no ground, and every hinge starts at the pattern's ``edges_foldAngle``.
 ///
@@ -27,8 +29,8 @@ use crate::utils::{f64_array, values, without_gil};
 /// - ``root`` (0), ``anchors`` (``[root]``): the tree root and the tiles welded to the world;
 /// - ``gravity`` ((3,) m/s^2, default ``(0, 0, -9.81)``), ``ground_z_m`` (None: no ground plane);
 /// - ``frame_dt_s`` (1/30), ``substeps`` (8), ``solver_iterations`` (8), ``joint_mode``
-///   (``"auto"``, ``"multibody"`` or ``"impulse"``), ``contact_frequency_hz`` (120: stiff contacts, so a
-///   fingertip pressing a thin tile does not sink into it);
+///   (``"auto"``, ``"multibody"``, ``"impulse"`` or ``"projected"``), ``contact_frequency_hz`` (120:
+///   stiff contacts, so a fingertip pressing a thin tile does not sink into it);
 /// - ``thickness_m`` (1.5e-3) and ``density_kg_m3`` (1900) where the pattern gives no thickness or mass;
 ///   ``contact_inset_m`` (1.5e-3): colliders are inset from hinge edges by this hinge gap;
 ///   ``seam_angle_rad`` (pi/3): unhinged edges are knife-edged so that seams down to this interior dihedral
@@ -153,7 +155,7 @@ impl Simulation {
     ) -> PyResult<Self> {
         let joint_mode = JointMode::from_name(joint_mode).ok_or_else(|| {
             PyValueError::new_err(format!(
-                "joint_mode must be 'auto', 'multibody' or 'impulse', got {joint_mode:?}"
+                "joint_mode must be 'auto', 'multibody', 'impulse' or 'projected', got {joint_mode:?}"
             ))
         })?;
         let settings = Settings {

@@ -6,6 +6,7 @@ use rapier3d_f64::prelude::*;
 
 use super::collider;
 use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
+use super::projection;
 use super::{
     pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings, Simulation,
     AUTO_MULTIBODY_MAX_TILES,
@@ -300,7 +301,9 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         let anchored = settings.anchors.contains(&tile);
         // Anchors that are not tree roots are welded by an impulse joint below (a multibody link cannot be
         // fixed), so only roots become fixed bodies.
-        let fixed = anchored && (kin.tile_parent()[tile].is_none() || joint_mode == JointMode::Impulse);
+        let fixed = anchored
+            && (kin.tile_parent()[tile].is_none()
+                || matches!(joint_mode, JointMode::Impulse | JointMode::Projected));
         let pose = pose_from_rigid(&world_from_tile[tile].compose(&Rigid {
             rotation: Mat3::identity(),
             translation: centroid,
@@ -548,7 +551,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         component_last_touch_s: vec![f64::NEG_INFINITY; n_components],
         hinges,
         drift_hinges: (0..n_hinges)
-            .filter(|&h| joint_mode == JointMode::Impulse || !in_tree[h])
+            .filter(|&h| matches!(joint_mode, JointMode::Impulse | JointMode::Projected) || !in_tree[h])
             .collect(),
         loop_hinges,
         fingertips: Vec::new(),
@@ -569,8 +572,28 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         component_root,
         kin,
         projection: (0.0, 0.0),
+        projector: None,
         settings,
     };
+    if joint_mode == JointMode::Projected {
+        let tiles: Vec<[usize; 2]> = sim.hinges.iter().map(|h| h.tiles).collect();
+        let points: Vec<[[Vec3; 2]; 2]> = sim
+            .hinges
+            .iter()
+            .map(|h| {
+                [
+                    [h.point_in_parent, h.point_in_child],
+                    [h.far_in_parent, h.far_in_child],
+                ]
+            })
+            .collect();
+        let extent: Vec<f64> = sim
+            .tile_points
+            .iter()
+            .map(|pts| pts.iter().map(|p| p.length()).fold(0.0, f64::max))
+            .collect();
+        sim.projector = projection::Projector::new(&sim.bodies, &sim.tile_body, &tiles, &points, &extent);
+    }
     for h in 0..n_hinges {
         sim.apply_drive(h);
     }

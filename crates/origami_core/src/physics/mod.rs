@@ -23,6 +23,7 @@
 mod build;
 mod collider;
 mod fingertip;
+mod projection;
 #[cfg(test)]
 mod tests;
 
@@ -115,16 +116,21 @@ pub enum JointMode {
     Multibody,
     /// Every hinge is an impulse joint (maximal coordinates; the cost grows linearly with the tiles).
     Impulse,
+    /// Every hinge is an impulse joint, and after every substep a direct sparse solve moves the tiles back
+    /// onto all hinge constraints and removes the velocity that would open them. For large sheets, with
+    /// few solver iterations (see `docs/physics.md` for where it holds and where it does not).
+    Projected,
     /// [`JointMode::Multibody`] up to [`AUTO_MULTIBODY_MAX_TILES`] tiles, [`JointMode::Impulse`] above.
     Auto,
 }
 
 impl JointMode {
-    /// Parses `"multibody"`, `"impulse"` or `"auto"`.
+    /// Parses `"multibody"`, `"impulse"`, `"projected"` or `"auto"`.
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "multibody" => Some(Self::Multibody),
             "impulse" => Some(Self::Impulse),
+            "projected" => Some(Self::Projected),
             "auto" => Some(Self::Auto),
             _ => None,
         }
@@ -135,6 +141,7 @@ impl JointMode {
         match self {
             Self::Multibody => "multibody",
             Self::Impulse => "impulse",
+            Self::Projected => "projected",
             Self::Auto => "auto",
         }
     }
@@ -354,6 +361,8 @@ pub struct Simulation {
     kin: Kinematics,
     /// The last frame's projection: worst closure gap (m) before it, and the largest angle change (rad).
     projection: (f64, f64),
+    /// The direct hinge projection of [`JointMode::Projected`].
+    projector: Option<projection::Projector>,
 }
 
 pub(super) fn to_glam(v: &Vec3) -> Vector {
@@ -813,6 +822,9 @@ impl Simulation {
                 &(),
                 &(),
             );
+            if let Some(projector) = &mut self.projector {
+                projector.project(&mut self.bodies, &self.tile_body);
+            }
             self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;
             self.check(sub)?;
             self.update_angles();

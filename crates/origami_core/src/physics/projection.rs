@@ -1,0 +1,375 @@
+//! Direct projection of every hinge constraint (joint mode `projected`).
+//!
+//! rapier solves impulse joints by projected Gauss-Seidel, which converges slowly where a few hinges carry
+//! a large hanging sheet: its loops open by millimetres. After every substep this module moves the tiles
+//! back onto all hinge constraints and removes the velocity that would open them again, with one sparse
+//! Cholesky factorisation (faer) per substep of the tiles' mass-weighted normal equations
+//!
+//! `(M + J^T J / mu) dx = -J^T c / mu`,
+//!
+//! the smallest mass-weighted change `dx` (6 per dynamic tile: centre-of-mass shift and rotation vector)
+//! that closes the constraint error `c`, as `mu -> 0`. The small `mu` also makes the loops' redundant
+//! constraints harmless: `J^T` discards the part of `c` no motion can close. Each hinge holds its two axis
+//! end points together (six rows, five independent). The matrix couples only tiles that share a hinge, so
+//! it is as sparse as the tile graph; its pattern is fixed, so the fill-reducing ordering and symbolic
+//! factorisation are done once, at build.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use nalgebra::{Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
+use rapier3d_f64::prelude::*;
+
+/// Penalty weight relative to the mean tile mass (1/kg... per m^2 of gap): a solve leaves about
+/// `1 / PENALTY_PER_MASS` of the error it can close. Measured on Miura sheets (docs/physics.md): 1e4 left
+/// 1.1 mm on a hanging 16 x 16 sheet, 1e5 0.36 mm, 1e6 0.11 mm, 1e7 0.035 mm.
+const PENALTY_PER_MASS: f64 = 1.0e7;
+/// Solves per substep for the velocities (the second removes what the first's regularisation left).
+const VELOCITY_ITERATIONS: usize = 2;
+/// The largest position step, as a multiple of the worst gap it closes.
+const MAX_STEP_PER_GAP: f64 = 30.0;
+
+/// One hinge: its tiles, their blocks among the unknowns (`None`: a fixed tile), and its two axis end
+/// points in each tile's body frame.
+#[derive(Debug, Clone)]
+struct Hinge {
+    tiles: [usize; 2],
+    blocks: [Option<usize>; 2],
+    /// `points[k] = [in tile 0's frame, in tile 1's frame]`.
+    points: [[Vector3<f64>; 2]; 2],
+    /// Position in its column of the off-diagonal block, when both tiles are dynamic.
+    off_rank: Option<usize>,
+}
+
+/// The hinge-constraint projector of one world.
+pub(super) struct Projector {
+    /// Per dynamic tile (block): its tile, mass and body-frame inertia about its centre of mass.
+    block_tile: Vec<usize>,
+    pub(super) mass: Vec<f64>,
+    pub(super) local_inertia: Vec<Matrix3<f64>>,
+    hinges: Vec<Hinge>,
+    pub(super) penalty: f64,
+    /// Lower triangle of the matrix, compressed by columns; its values are rebuilt every substep.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    symbolic: SymbolicCholesky<usize>,
+    factor: Vec<f64>,
+    factor_scratch: MemBuffer,
+    solve_scratch: MemBuffer,
+    rhs: Vec<f64>,
+    /// Per block, this substep's centre of mass and world rotation.
+    com: Vec<Vector3<f64>>,
+    rotation: Vec<Matrix3<f64>>,
+    /// The last substep's worst point gap before and after the projection, m.
+    pub(super) last_gap_m: (f64, f64),
+    /// Per block, the farthest corner of its tile from its centroid, m (for the step bound).
+    extent: Vec<f64>,
+}
+
+/// One point's velocity Jacobian on a body with centre of mass `com`: `[I, -[r]x]`, `r = p - com`.
+fn point_jacobian(p: &Vector3<f64>, com: &Vector3<f64>) -> Matrix3x6<f64> {
+    let r = p - com;
+    let mut j = Matrix3x6::zeros();
+    j.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
+    j.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r.cross_matrix());
+    j
+}
+
+fn vec3(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn glam3(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn mat3(m: &glamx::DMat3) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| m.col(c)[r])
+}
+
+impl Projector {
+    /// Builds the projector of the hinges `hinge_tiles[h]` (tile pair) whose axis end points are
+    /// `hinge_points[h][k] = [in tile 0's frame, in tile 1's frame]`; `tile_body` maps tiles to bodies.
+    /// `None` when no hinge joins a dynamic tile.
+    pub(super) fn new(
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        hinge_tiles: &[[usize; 2]],
+        hinge_points: &[[[Vector3<f64>; 2]; 2]],
+        tile_extent: &[f64],
+    ) -> Option<Self> {
+        let mut block_of_tile = vec![None; tile_body.len()];
+        let mut block_tile = Vec::new();
+        let mut mass = Vec::new();
+        let mut local_inertia = Vec::new();
+        let mut extent = Vec::new();
+        for (tile, &b) in tile_body.iter().enumerate() {
+            let rb = &bodies[b];
+            if rb.is_dynamic() {
+                block_of_tile[tile] = Some(block_tile.len());
+                block_tile.push(tile);
+                let props = &rb.mass_properties().local_mprops;
+                mass.push(props.mass());
+                local_inertia.push(mat3(&props.reconstruct_inertia_matrix()));
+                extent.push(tile_extent[tile]);
+            }
+        }
+        let n_blocks = block_tile.len();
+        let mut below = vec![Vec::new(); n_blocks];
+        let mut hinges: Vec<Hinge> = hinge_tiles
+            .iter()
+            .zip(hinge_points)
+            .map(|(&tiles, &points)| Hinge {
+                tiles,
+                blocks: [block_of_tile[tiles[0]], block_of_tile[tiles[1]]],
+                points,
+                off_rank: None,
+            })
+            .filter(|h| h.blocks.iter().any(Option::is_some))
+            .collect();
+        if hinges.is_empty() {
+            return None;
+        }
+        for h in &hinges {
+            if let [Some(a), Some(b)] = h.blocks {
+                if a != b {
+                    below[a.min(b)].push(a.max(b));
+                }
+            }
+        }
+        for list in &mut below {
+            list.sort_unstable();
+            list.dedup();
+        }
+        for h in &mut hinges {
+            if let [Some(a), Some(b)] = h.blocks {
+                let (hi, lo) = (a.max(b), a.min(b));
+                h.off_rank = below[lo].binary_search(&hi).ok();
+            }
+        }
+        let n = 6 * n_blocks;
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (j, list) in below.iter().enumerate() {
+            for c in 0..6 {
+                row_idx.extend((c..6).map(|r| 6 * j + r));
+                for &i in list {
+                    row_idx.extend((0..6).map(|r| 6 * i + r));
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic =
+            factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, Default::default())
+                .ok()?;
+        let factor_scratch =
+            MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
+        let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let mean_mass = mass.iter().sum::<f64>() / n_blocks.max(1) as f64;
+        Some(Self {
+            block_tile,
+            penalty: PENALTY_PER_MASS * mean_mass,
+            mass,
+            local_inertia,
+            hinges,
+            values: vec![0.0; row_idx.len()],
+            factor: vec![0.0; symbolic.len_val()],
+            col_ptr,
+            row_idx,
+            symbolic,
+            factor_scratch,
+            solve_scratch,
+            rhs: vec![0.0; n],
+            com: vec![Vector3::zeros(); n_blocks],
+            rotation: vec![Matrix3::identity(); n_blocks],
+            last_gap_m: (0.0, 0.0),
+            extent,
+        })
+    }
+
+    /// Adds `m` to block (`bi`, `bj`) of the lower triangle (`bi >= bj`; `rank` is `bi`'s position in
+    /// `below[bj]` when `bi > bj`).
+    fn add_block(&mut self, bi: usize, bj: usize, rank: Option<usize>, m: &Matrix6<f64>) {
+        for c in 0..6 {
+            let start = self.col_ptr[6 * bj + c];
+            if bi == bj {
+                for r in c..6 {
+                    self.values[start + r - c] += m[(r, c)];
+                }
+            } else if let Some(rank) = rank {
+                let base = start + (6 - c) + 6 * rank;
+                for r in 0..6 {
+                    self.values[base + r] += m[(r, c)];
+                }
+            }
+        }
+    }
+
+    /// World position of hinge `h`'s point `k` as tile `side` carries it.
+    fn world_point(
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        h: &Hinge,
+        k: usize,
+        side: usize,
+    ) -> Vector3<f64> {
+        let pose = bodies[tile_body[h.tiles[side]]].position();
+        vec3(pose.transform_point(glam3(&h.points[k][side])))
+    }
+
+    /// Reads the blocks' poses and factorises this configuration's matrix. `false` if it is not
+    /// numerically positive definite (never expected: `M` alone is).
+    fn factorise(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> bool {
+        for (k, &tile) in self.block_tile.iter().enumerate() {
+            let rb = &bodies[tile_body[tile]];
+            self.com[k] = vec3(rb.center_of_mass());
+            self.rotation[k] = mat3(&glamx::DMat3::from_quat(rb.position().rotation));
+        }
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..self.block_tile.len() {
+            let rot = self.rotation[k];
+            let mut m = Matrix6::zeros();
+            m.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&(Matrix3::identity() * self.mass[k]));
+            m.fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(rot * self.local_inertia[k] * rot.transpose()));
+            self.add_block(k, k, None, &m);
+        }
+        let pen = self.penalty;
+        for hi in 0..self.hinges.len() {
+            let h = self.hinges[hi].clone();
+            for k in 0..2 {
+                let p = Self::world_point(bodies, tile_body, &h, k, 0);
+                let j: [Option<Matrix3x6<f64>>; 2] =
+                    [0, 1].map(|s| h.blocks[s].map(|b| point_jacobian(&p, &self.com[b])));
+                for (block, js) in h.blocks.iter().zip(&j) {
+                    if let (Some(b), Some(js)) = (block, js) {
+                        self.add_block(*b, *b, None, &(js.transpose() * js * pen));
+                    }
+                }
+                if let ([Some(a), Some(b)], [Some(ja), Some(jb)]) = (h.blocks, &j) {
+                    // c = p_a - p_b: the cross term carries a minus sign.
+                    let (hi_b, lo_b, jh, jl) = if a > b { (a, b, ja, jb) } else { (b, a, jb, ja) };
+                    self.add_block(hi_b, lo_b, h.off_rank, &(-(jh.transpose() * jl) * pen));
+                }
+            }
+        }
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(
+                self.rhs.len(),
+                self.rhs.len(),
+                &self.col_ptr,
+                None,
+                &self.row_idx,
+            ),
+            &self.values,
+        );
+        self.symbolic
+            .factorize_numeric_llt(
+                &mut self.factor,
+                a,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut self.factor_scratch),
+                Default::default(),
+            )
+            .is_ok()
+    }
+
+    /// Fills `rhs` with `-pen J^T e`, where `e[h][k]` is hinge `h`'s point-`k` residual (a position gap or
+    /// a relative velocity), and returns the largest residual.
+    fn fill_rhs(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle], velocity: bool) -> f64 {
+        self.rhs.iter_mut().for_each(|v| *v = 0.0);
+        let mut worst = 0.0_f64;
+        for h in &self.hinges {
+            for k in 0..2 {
+                let p = [0, 1].map(|s| Self::world_point(bodies, tile_body, h, k, s));
+                let e = if velocity {
+                    let v = [0, 1].map(|s| {
+                        let rb = &bodies[tile_body[h.tiles[s]]];
+                        vec3(rb.velocity_at_point(glam3(&p[0])))
+                    });
+                    v[0] - v[1]
+                } else {
+                    p[0] - p[1]
+                };
+                worst = worst.max(e.norm());
+                for s in 0..2 {
+                    if let Some(b) = h.blocks[s] {
+                        let sign = if s == 0 { -1.0 } else { 1.0 };
+                        let g: Vector6<f64> =
+                            point_jacobian(&p[0], &self.com[b]).transpose() * e * (sign * self.penalty);
+                        for r in 0..6 {
+                            self.rhs[6 * b + r] += g[r];
+                        }
+                    }
+                }
+            }
+        }
+        worst
+    }
+
+    fn solve(&mut self) {
+        let n = self.rhs.len();
+        LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut self.rhs, n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.solve_scratch),
+        );
+    }
+
+    /// Removes the tiles' velocities that would open a hinge, then moves them back onto the hinge
+    /// constraints. The matrix is rebuilt at every call: reusing it over a frame diverged at once, since
+    /// at this penalty a slightly stale `J` no longer matches the residuals.
+    pub(super) fn project(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) {
+        if !self.factorise(bodies, tile_body) {
+            return;
+        }
+        for _ in 0..VELOCITY_ITERATIONS {
+            self.fill_rhs(bodies, tile_body, true);
+            self.solve();
+            for (k, &tile) in self.block_tile.iter().enumerate() {
+                let d = &self.rhs[6 * k..6 * k + 6];
+                let rb = &mut bodies[tile_body[tile]];
+                let linvel = rb.linvel() + Vector::new(d[0], d[1], d[2]);
+                let angvel = rb.angvel() + Vector::new(d[3], d[4], d[5]);
+                rb.set_linvel(linvel, false);
+                rb.set_angvel(angvel, false);
+            }
+        }
+        let before = self.fill_rhs(bodies, tile_body, false);
+        self.solve();
+        // Near a singular configuration (a flat sheet's vertices) the linearised closure asks for motions
+        // far larger than the gap; such a step is cut back to a few gaps' worth.
+        let largest = (0..self.block_tile.len())
+            .map(|k| {
+                let d = &self.rhs[6 * k..6 * k + 6];
+                Vector3::new(d[0], d[1], d[2]).norm() + Vector3::new(d[3], d[4], d[5]).norm() * self.extent[k]
+            })
+            .fold(0.0_f64, f64::max);
+        let bound = MAX_STEP_PER_GAP * before;
+        let scale = if largest > bound { bound / largest } else { 1.0 };
+        for (k, &tile) in self.block_tile.iter().enumerate() {
+            let d = Vector6::from_column_slice(&self.rhs[6 * k..6 * k + 6]) * scale;
+            let rb = &mut bodies[tile_body[tile]];
+            let pose = *rb.position();
+            let com = rb.center_of_mass();
+            let turn = glamx::DQuat::from_scaled_axis(Vector::new(d[3], d[4], d[5]));
+            let new_com = com + Vector::new(d[0], d[1], d[2]);
+            let translation = new_com + turn * (pose.translation - com);
+            rb.set_position(
+                Pose::from_parts(translation, (turn * pose.rotation).normalize()),
+                false,
+            );
+        }
+        self.last_gap_m = (before, self.fill_rhs(bodies, tile_body, false));
+    }
+}

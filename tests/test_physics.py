@@ -212,7 +212,10 @@ def test_joint_modes_agree_on_a_quiet_fold() -> None:
     pat = origami.load_pattern("tetra4")
     final = []
     for mode in ("multibody", "impulse", "projected"):
-        sim = origami.Simulation(pat, joint_mode=mode, initial_angles=np.zeros(3))
+        # The same steps for all three (projected joints would default to 2 x 2).
+        sim = origami.Simulation(
+            pat, joint_mode=mode, initial_angles=np.zeros(3), substeps=8, solver_iterations=8
+        )
         assert sim.joint_mode == mode
         sim.set_hinge_targets(pat.hinge_fold_angles)
         sim.step(90)
@@ -239,26 +242,47 @@ def test_loops_stay_closed_through_a_60_s_fold_and_release(name: str) -> None:
 
 
 def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
-    # The large-sheet case, at the projected mode's 2 solver iterations: a 16 x 16 Miura sheet hangs
-    # from its anchored root tile under gravity while 0.01 N m/rad springs fold it toward a 60 deg Miura
-    # state. Impulse joints alone let the hinges at the anchor, which carry the whole sheet, open by
-    # millimetres.
+    # The large-sheet case at the default settings (projected joints at 2 substeps x 2 iterations, plain
+    # impulse joints at 8 x 8): a 16 x 16 Miura sheet hangs from its anchored root tile under gravity
+    # while 0.01 N m/rad springs fold it toward a 60 deg Miura state. Plain impulse joints let the hinges
+    # at the anchor, which carry the whole sheet, open by millimetres.
     flat = origami.Pattern.from_fold(miura_ori(16, 16, fold_deg=0.0))
     target = origami.Pattern.from_fold(miura_ori(16, 16, fold_deg=60.0)).hinge_fold_angles
     h = flat.n_hinges
+    assert origami.Simulation(flat).joint_mode == "projected"
     result = {}
     for mode in ("impulse", "projected"):
-        sim = origami.Simulation(
-            flat, joint_mode=mode, initial_angles=np.zeros(h), substeps=8, solver_iterations=2
-        )
+        sim = origami.Simulation(flat, joint_mode=mode, initial_angles=np.zeros(h))
         sim.set_hinge_springs(stiffness=np.full(h, 0.01), rest=target)
         gap = 0.0
         for _ in range(30):
             sim.step(1)
             gap = max(gap, float(sim.closure_errors()[:, 0].max()))
-        result[mode] = (gap, np.degrees(sim.closure_errors()[:, 1].max()))
+        fold_error = np.degrees(np.abs(sim.hinge_angles() - target).max())
+        result[mode] = (gap, np.degrees(sim.closure_errors()[:, 1].max()), fold_error)
     assert result["impulse"][0] > 1e-3
-    assert result["projected"][0] < 0.1e-3 and result["projected"][1] < 0.5
+    gap, angle_deg, fold_error_deg = result["projected"]
+    assert gap < 0.1e-3 and angle_deg < 0.5
+    assert fold_error_deg < 2.0  # the springs really folded it in the second
+
+
+def test_a_fingertip_lifts_a_corner_of_a_144_tile_sheet_without_tearing_it() -> None:
+    # No gravity: the fingertip alone folds the sheet, pushing its far corner tile 4 cm up from below.
+    pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))
+    corner = pat.vertices[int(np.argmax(np.linalg.norm(pat.vertices[:, :2], axis=1)))]
+    inward = corner / np.linalg.norm(corner)
+    sim = origami.Simulation(pat, initial_angles=np.zeros(pat.n_hinges), gravity=[0, 0, 0])
+    assert sim.joint_mode == "projected"
+    tip = sim.add_fingertip(corner - 0.004 * inward + [0, 0, -0.01], 0.004)
+    gap = penetration = 0.0
+    for i in range(60):
+        sim.move_fingertip(tip, corner - 0.004 * inward + [0, 0, -0.01 + 0.04 * min(1.0, i / 45)])
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+        penetration = max(penetration, sim.max_tile_penetration())
+    assert sim.fingertip_position(tip)[2] == pytest.approx(0.03, abs=1e-3)
+    assert np.degrees(np.abs(sim.hinge_angles()).max()) > 30.0  # it folded the corner up
+    assert gap < 0.1e-3 and penetration < 0.2e-3
 
 
 def test_soft_miura_stays_closed_at_16_substeps() -> None:

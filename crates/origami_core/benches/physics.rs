@@ -12,13 +12,17 @@ use origami_core::physics::{Settings, Simulation};
 mod common;
 use common::{bundled, miura_fold};
 
-fn world(pattern: &Pattern) -> Simulation {
+fn world(pattern: &Pattern, steps: Option<(usize, usize)>) -> Simulation {
     let h = pattern.n_hinges();
     // A folded start, released: every hinge at 30 deg, alternating in sign, springing back to flat.
     let start: Vec<f64> = (0..h).map(|i| if i % 2 == 0 { 0.5 } else { -0.5 }).collect();
+    let defaults = Settings::default();
+    let (substeps, solver_iterations) = steps.unwrap_or((defaults.substeps, defaults.solver_iterations));
     let settings = Settings {
         initial_angles: Some(start),
-        ..Settings::default()
+        substeps,
+        solver_iterations,
+        ..defaults
     };
     let mut sim = Simulation::new(pattern, settings).expect("pattern builds");
     sim.set_hinge_springs(&vec![0.01; h], &vec![0.0; h])
@@ -28,22 +32,25 @@ fn world(pattern: &Pattern) -> Simulation {
 
 fn frame(c: &mut Criterion) {
     let opts = ParseOptions::default();
+    // The Miura sheets get projected joints (`auto` above 128 tiles), also at 2 substeps x 2 iterations.
     let models = [
-        ("sheet16", bundled("sheet16")),
-        ("dual_tetra", bundled("dual_tetra")),
-        ("miura_16x16", miura_fold(16, 16)),
-        ("miura_32x32", miura_fold(32, 32)),
+        ("sheet16", bundled("sheet16"), None),
+        ("dual_tetra", bundled("dual_tetra"), None),
+        ("miura_16x16", miura_fold(16, 16), None),
+        ("miura_32x32", miura_fold(32, 32), None),
+        ("miura_16x16_2x2", miura_fold(16, 16), Some((2, 2))),
+        ("miura_32x32_2x2", miura_fold(32, 32), Some((2, 2))),
     ];
     let mut group = c.benchmark_group("physics_frame");
     group.sample_size(10);
-    for (name, text) in models {
+    for (name, text, steps) in models {
         let pattern = Pattern::from_fold_str(&text, &opts).expect("valid pattern");
-        let mut sim = world(&pattern);
+        let mut sim = world(&pattern, steps);
         group.bench_function(name, |b| {
             b.iter(|| {
                 // A world that diverged is rebuilt, so the bench measures stepping, not error paths.
                 if sim.step(1).is_err() {
-                    sim = world(&pattern);
+                    sim = world(&pattern, steps);
                 }
                 black_box(sim.time_s())
             })

@@ -17,10 +17,10 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// Each tile is a dynamic body whose collider is its polygon extruded by its thickness. The BFS tree of
 /// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge an impulse joint; with
-/// ``joint_mode="auto"`` patterns over 128 tiles use impulse joints throughout, which scale linearly.
-/// ``"projected"`` adds, after every substep, a sparse direct solve that moves the tiles back onto every
-/// hinge constraint: on large sheets with ``solver_iterations=2`` it keeps the loops closed to about
-/// 0.1 mm where impulse joints open by millimetres (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
+/// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep a sparse
+/// direct solve removes the velocity that would open a hinge and moves the tiles back onto every hinge
+/// constraint, which keeps a 256-tile Miura sheet's loops within about 0.01 mm where plain impulse joints
+/// (``"impulse"``) open by millimetres (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
 /// default the root tile is anchored where the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there
 /// is no ground, and every hinge starts at the pattern's ``edges_foldAngle``.
 ///
@@ -28,7 +28,8 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// - ``root`` (0), ``anchors`` (``[root]``): the tree root and the tiles welded to the world;
 /// - ``gravity`` ((3,) m/s^2, default ``(0, 0, -9.81)``), ``ground_z_m`` (None: no ground plane);
-/// - ``frame_dt_s`` (1/30), ``substeps`` (8), ``solver_iterations`` (8), ``joint_mode``
+/// - ``frame_dt_s`` (1/30), ``substeps`` and ``solver_iterations`` (None: 8 and 8, or 2 and 2 with
+///   projected joints), ``joint_mode``
 ///   (``"auto"``, ``"multibody"``, ``"impulse"`` or ``"projected"``), ``contact_frequency_hz`` (120:
 ///   stiff contacts, so a fingertip pressing a thin tile does not sink into it);
 /// - ``thickness_m`` (1.5e-3) and ``density_kg_m3`` (1900) where the pattern gives no thickness or mass;
@@ -108,9 +109,9 @@ type Trajectory<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
 impl Simulation {
     #[new]
     #[pyo3(signature = (
-        pattern, *, root=0, anchors=None, gravity=None, ground_z_m=None, frame_dt_s=1.0/30.0, substeps=8,
+        pattern, *, root=0, anchors=None, gravity=None, ground_z_m=None, frame_dt_s=1.0/30.0, substeps=None,
         thickness_m=1.5e-3, density_kg_m3=1900.0, contact_inset_m=1.5e-3, seam_angle_rad=std::f64::consts::FRAC_PI_3, tile_contacts=true,
-        joint_mode="auto", solver_iterations=8, contact_frequency_hz=120.0, drag_n_s2_per_m2=0.05, angular_drag_n_m_s2=2.0e-7,
+        joint_mode="auto", solver_iterations=None, contact_frequency_hz=120.0, drag_n_s2_per_m2=0.05, angular_drag_n_m_s2=2.0e-7,
         stop_on_release=false, release_delay_s=0.05, release_rate_per_s=40.0,
         actuator_stiffness_n_m_per_rad=0.05, actuator_damping_n_m_s_per_rad=5.0e-4,
         actuator_max_torque_n_m=0.05, spring_stiffness_n_m_per_rad=1.0e-4,
@@ -126,14 +127,14 @@ impl Simulation {
         gravity: Option<&Bound<'_, PyAny>>,
         ground_z_m: Option<f64>,
         frame_dt_s: f64,
-        substeps: usize,
+        substeps: Option<usize>,
         thickness_m: f64,
         density_kg_m3: f64,
         contact_inset_m: f64,
         seam_angle_rad: f64,
         tile_contacts: bool,
         joint_mode: &str,
-        solver_iterations: usize,
+        solver_iterations: Option<usize>,
         contact_frequency_hz: f64,
         drag_n_s2_per_m2: f64,
         angular_drag_n_m_s2: f64,
@@ -158,6 +159,9 @@ impl Simulation {
                 "joint_mode must be 'auto', 'multibody', 'impulse' or 'projected', got {joint_mode:?}"
             ))
         })?;
+        let steps = joint_mode.resolve(pattern.inner.n_tiles()).default_steps();
+        let (substeps, solver_iterations) =
+            (substeps.unwrap_or(steps.0), solver_iterations.unwrap_or(steps.1));
         let settings = Settings {
             root,
             anchors: anchors.unwrap_or_else(|| vec![root]),

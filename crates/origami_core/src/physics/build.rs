@@ -9,7 +9,6 @@ use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
 use super::projection;
 use super::{
     pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings, Simulation,
-    AUTO_MULTIBODY_MAX_TILES,
 };
 use crate::kinematics::Kinematics;
 use crate::math::{newell_normal, Mat3, Rigid, Vec3};
@@ -264,11 +263,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     let n_hinges = pattern.n_hinges();
     validate(&settings, n_tiles, n_hinges)?;
     let kin = Kinematics::new(pattern, settings.root)?;
-    let joint_mode = match settings.joint_mode {
-        JointMode::Auto if n_tiles <= AUTO_MULTIBODY_MAX_TILES => JointMode::Multibody,
-        JointMode::Auto => JointMode::Impulse,
-        mode => mode,
-    };
+    let joint_mode = settings.joint_mode.resolve(n_tiles);
     let initial = settings
         .initial_angles
         .clone()
@@ -421,6 +416,12 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 .set_motor_model(MotorModel::ForceBased)
                 .set_motor_position(rest, stiffness, damping)
                 .set_motor_max_force(f64::MAX);
+            if joint_mode == JointMode::Projected {
+                // The projection holds the hinge; rapier keeps only its spring, motor and limit rows.
+                // Left locked too, its Gauss-Seidel rows fought the projection at 8 iterations and the
+                // loops of a 256-tile sheet opened by 24 mm.
+                joint.data.locked_axes = JointAxesMask::empty();
+            }
             JointRef::Impulse(impulse_joints.insert(tile_body[near], tile_body[far], joint, true))
         };
         hinges.push(HingeJoint {

@@ -116,11 +116,12 @@ pub enum JointMode {
     Multibody,
     /// Every hinge is an impulse joint (maximal coordinates; the cost grows linearly with the tiles).
     Impulse,
-    /// Every hinge is an impulse joint, and after every substep a direct sparse solve moves the tiles back
-    /// onto all hinge constraints and removes the velocity that would open them. For large sheets, with
-    /// few solver iterations (see `docs/physics.md` for where it holds and where it does not).
+    /// Every hinge is an impulse joint that locks nothing (only its spring, motor and limit act), and after
+    /// every substep a sparse direct solve removes the velocity that would open a hinge and moves the
+    /// tiles back onto all hinge constraints. For large sheets (see `docs/physics.md` for where it holds
+    /// and where it does not).
     Projected,
-    /// [`JointMode::Multibody`] up to [`AUTO_MULTIBODY_MAX_TILES`] tiles, [`JointMode::Impulse`] above.
+    /// [`JointMode::Multibody`] up to [`AUTO_MULTIBODY_MAX_TILES`] tiles, [`JointMode::Projected`] above.
     Auto,
 }
 
@@ -136,6 +137,25 @@ impl JointMode {
         }
     }
 
+    /// The formulation a world of `n_tiles` tiles gets: [`JointMode::Auto`] resolved, any other as is.
+    pub fn resolve(self, n_tiles: usize) -> Self {
+        match self {
+            Self::Auto if n_tiles <= AUTO_MULTIBODY_MAX_TILES => Self::Multibody,
+            Self::Auto => Self::Projected,
+            mode => mode,
+        }
+    }
+
+    /// Substeps per frame and solver iterations that suit this (resolved) formulation: 8 and 8, or 2 and 2
+    /// for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
+    /// 0.01 mm at about real time; more steps cost 4-5x for little: `docs/physics.md`).
+    pub fn default_steps(self) -> (usize, usize) {
+        match self {
+            Self::Projected => (2, 2),
+            _ => (8, 8),
+        }
+    }
+
     /// The name [`JointMode::from_name`] reads.
     pub fn name(self) -> &'static str {
         match self {
@@ -147,7 +167,7 @@ impl JointMode {
     }
 }
 
-/// Above this many tiles, [`JointMode::Auto`] uses impulse joints (see `docs/physics.md`).
+/// Above this many tiles, [`JointMode::Auto`] uses projected joints (see `docs/physics.md`).
 pub const AUTO_MULTIBODY_MAX_TILES: usize = 128;
 
 /// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.
@@ -163,7 +183,8 @@ pub struct Settings {
     pub ground_z_m: Option<f64>,
     /// Duration of one frame, s (default 1/30).
     pub frame_dt_s: f64,
-    /// rapier steps per frame (default 8).
+    /// rapier steps per frame (default 8; [`JointMode::default_steps`] gives what suits a formulation,
+    /// and the Python binding uses it when none is given).
     pub substeps: usize,
     /// Tile thickness, m, where the pattern gives none (default 1.5 mm).
     pub thickness_m: f64,
@@ -179,7 +200,7 @@ pub struct Settings {
     pub tile_contacts: bool,
     /// How hinges become joints.
     pub joint_mode: JointMode,
-    /// rapier velocity solver iterations per step (default 8).
+    /// rapier velocity solver iterations per step (default 8; see [`JointMode::default_steps`]).
     pub solver_iterations: usize,
     /// Natural frequency of contact constraints, Hz (rapier's default is 30; thin tiles pushed by a hand
     /// need stiffer contacts).

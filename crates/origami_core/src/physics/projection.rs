@@ -1,18 +1,21 @@
-//! Direct projection of every hinge constraint (joint mode `projected`).
+//! Direct projection of every hinge constraint (joint mode `projected`, what `auto` uses for large sheets).
 //!
 //! rapier solves impulse joints by projected Gauss-Seidel, which converges slowly where a few hinges carry
-//! a large hanging sheet: its loops open by millimetres. After every substep this module moves the tiles
-//! back onto all hinge constraints and removes the velocity that would open them again, with one sparse
-//! Cholesky factorisation (faer) per substep of the tiles' mass-weighted normal equations
+//! a large hanging sheet: its loops open by millimetres, and its multibody is far too slow at that size.
+//! In this mode rapier's hinge joints lock nothing (they keep only their spring, motor and limit rows, and
+//! keep hinged tiles from colliding); after every substep this module removes the tiles' velocities that
+//! would open a hinge, then moves the tiles back onto all hinge constraints, with one sparse Cholesky
+//! factorisation (faer) per substep of the tiles' mass-weighted normal equations
 //!
-//! `(M + J^T J / mu) dx = -J^T c / mu`,
+//! `(M + J^T J / mu) dx = -J^T e / mu`,
 //!
 //! the smallest mass-weighted change `dx` (6 per dynamic tile: centre-of-mass shift and rotation vector)
-//! that closes the constraint error `c`, as `mu -> 0`. The small `mu` also makes the loops' redundant
-//! constraints harmless: `J^T` discards the part of `c` no motion can close. Each hinge holds its two axis
-//! end points together (six rows, five independent). The matrix couples only tiles that share a hinge, so
-//! it is as sparse as the tile graph; its pattern is fixed, so the fill-reducing ordering and symbolic
-//! factorisation are done once, at build.
+//! that closes the residual `e` (relative velocities, then gaps) as `mu -> 0`. The small `mu` also makes
+//! the loops' redundant constraints harmless: `J^T` discards the part of `e` no motion can close. The
+//! velocity step can only lower the kinetic energy. Each hinge holds its two axis end points together
+//! (six rows, five independent). The matrix couples only tiles that share a hinge, so it is as sparse as
+//! the tile graph; its pattern is fixed, so the fill-reducing ordering (AMD) and the symbolic
+//! factorisation are done once, at build. Numbers and limits: `docs/physics.md`, "Projected joints".
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{
@@ -23,14 +26,20 @@ use faer::{Conj, MatMut, Par, Side};
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 use rapier3d_f64::prelude::*;
 
-/// Penalty weight relative to the mean tile mass (1/kg... per m^2 of gap): a solve leaves about
-/// `1 / PENALTY_PER_MASS` of the error it can close. Measured on Miura sheets (docs/physics.md): 1e4 left
-/// 1.1 mm on a hanging 16 x 16 sheet, 1e5 0.36 mm, 1e6 0.11 mm, 1e7 0.035 mm.
+/// `1 / mu` relative to the mean tile mass: a solve leaves about `1 / PENALTY_PER_MASS` of the error it
+/// can close. On a hanging 16 x 16 Miura sheet (8 substeps x 2 iterations, before rapier's hinge rows were
+/// unlocked) 1e4 left 1.1 mm, 1e5 0.36 mm, 1e6 0.11 mm, 1e7 0.035 mm.
 const PENALTY_PER_MASS: f64 = 1.0e7;
 /// Solves per substep for the velocities (the second removes what the first's regularisation left).
 const VELOCITY_ITERATIONS: usize = 2;
 /// The largest position step, as a multiple of the worst gap it closes.
 const MAX_STEP_PER_GAP: f64 = 30.0;
+/// Halvings of a position step that does not close the gaps.
+const BACKTRACKS: usize = 4;
+/// A gap left above this after a position step, m, gets up to [`EXTRA_STEPS`] more, each from a fresh
+/// factorisation (a tenth of the 0.1 mm).
+const GAP_TOLERANCE_M: f64 = 1.0e-5;
+const EXTRA_STEPS: usize = 3;
 
 /// One hinge: its tiles, their blocks among the unknowns (`None`: a fixed tile), and its two axis end
 /// points in each tile's body frame.
@@ -48,10 +57,10 @@ struct Hinge {
 pub(super) struct Projector {
     /// Per dynamic tile (block): its tile, mass and body-frame inertia about its centre of mass.
     block_tile: Vec<usize>,
-    pub(super) mass: Vec<f64>,
-    pub(super) local_inertia: Vec<Matrix3<f64>>,
+    mass: Vec<f64>,
+    local_inertia: Vec<Matrix3<f64>>,
     hinges: Vec<Hinge>,
-    pub(super) penalty: f64,
+    penalty: f64,
     /// Lower triangle of the matrix, compressed by columns; its values are rebuilt every substep.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
@@ -64,8 +73,6 @@ pub(super) struct Projector {
     /// Per block, this substep's centre of mass and world rotation.
     com: Vec<Vector3<f64>>,
     rotation: Vec<Matrix3<f64>>,
-    /// The last substep's worst point gap before and after the projection, m.
-    pub(super) last_gap_m: (f64, f64),
     /// Per block, the farthest corner of its tile from its centroid, m (for the step bound).
     extent: Vec<f64>,
 }
@@ -188,7 +195,6 @@ impl Projector {
             rhs: vec![0.0; n],
             com: vec![Vector3::zeros(); n_blocks],
             rotation: vec![Matrix3::identity(); n_blocks],
-            last_gap_m: (0.0, 0.0),
             extent,
         })
     }
@@ -327,8 +333,9 @@ impl Projector {
     }
 
     /// Removes the tiles' velocities that would open a hinge, then moves them back onto the hinge
-    /// constraints. The matrix is rebuilt at every call: reusing it over a frame diverged at once, since
-    /// at this penalty a slightly stale `J` no longer matches the residuals.
+    /// constraints: one Newton step, and more from fresh factorisations while a gap over
+    /// [`GAP_TOLERANCE_M`] is left. The matrix is rebuilt at every call: reusing it over a frame diverged
+    /// at once, since at this penalty a slightly stale `J` no longer matches the residuals.
     pub(super) fn project(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) {
         if !self.factorise(bodies, tile_body) {
             return;
@@ -345,10 +352,27 @@ impl Projector {
                 rb.set_angvel(angvel, false);
             }
         }
+        let mut gap = self.close_gaps(bodies, tile_body).1;
+        // A sheet swinging through flat leaves more than the linearisation can close in one step; there
+        // the matrix is rebuilt where the tiles now are, and stepped again.
+        for _ in 0..EXTRA_STEPS {
+            if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body) {
+                break;
+            }
+            gap = self.close_gaps(bodies, tile_body).1;
+        }
+    }
+
+    /// One Newton step of the positions toward the hinge constraints, bounded and backtracked (below).
+    /// Returns the worst gap before and after it, m.
+    fn close_gaps(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> (f64, f64) {
         let before = self.fill_rhs(bodies, tile_body, false);
+        if before == 0.0 {
+            return (0.0, 0.0);
+        }
         self.solve();
         // Near a singular configuration (a flat sheet's vertices) the linearised closure asks for motions
-        // far larger than the gap; such a step is cut back to a few gaps' worth.
+        // far larger than the gap; such a step is cut back to MAX_STEP_PER_GAP gaps' worth.
         let largest = (0..self.block_tile.len())
             .map(|k| {
                 let d = &self.rhs[6 * k..6 * k + 6];
@@ -356,12 +380,46 @@ impl Projector {
             })
             .fold(0.0_f64, f64::max);
         let bound = MAX_STEP_PER_GAP * before;
-        let scale = if largest > bound { bound / largest } else { 1.0 };
+        let mut scale = if largest > bound { bound / largest } else { 1.0 };
+        let start: Vec<Pose> = self
+            .block_tile
+            .iter()
+            .map(|&t| *bodies[tile_body[t]].position())
+            .collect();
+        let step = self.rhs.clone();
+        // Backtracking: far from the linearisation's reach (a sheet unfolding toward flat) the full step can
+        // open the hinges further; halve it until it closes them, or keep the tiles where they were.
+        let mut after = before;
+        for _ in 0..BACKTRACKS {
+            self.move_tiles(bodies, tile_body, &start, &step, scale);
+            after = self.fill_rhs(bodies, tile_body, false);
+            if after < before {
+                break;
+            }
+            scale *= 0.5;
+        }
+        if after >= before {
+            self.move_tiles(bodies, tile_body, &start, &step, 0.0);
+            after = before;
+        }
+        (before, after)
+    }
+
+    /// Puts every block at `start` displaced by `scale * step` (6 per block: centre-of-mass shift and
+    /// rotation vector).
+    fn move_tiles(
+        &self,
+        bodies: &mut RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        start: &[Pose],
+        step: &[f64],
+        scale: f64,
+    ) {
         for (k, &tile) in self.block_tile.iter().enumerate() {
-            let d = Vector6::from_column_slice(&self.rhs[6 * k..6 * k + 6]) * scale;
+            let d = Vector6::from_column_slice(&step[6 * k..6 * k + 6]) * scale;
             let rb = &mut bodies[tile_body[tile]];
-            let pose = *rb.position();
-            let com = rb.center_of_mass();
+            let pose = start[k];
+            let com = pose.transform_point(rb.mass_properties().local_mprops.local_com);
             let turn = glamx::DQuat::from_scaled_axis(Vector::new(d[3], d[4], d[5]));
             let new_com = com + Vector::new(d[0], d[1], d[2]);
             let translation = new_com + turn * (pose.translation - com);
@@ -370,6 +428,5 @@ impl Projector {
                 false,
             );
         }
-        self.last_gap_m = (before, self.fill_rhs(bodies, tile_body, false));
     }
 }

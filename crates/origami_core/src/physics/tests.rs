@@ -17,7 +17,7 @@ fn no_gravity() -> Settings {
 
 #[test]
 fn tiles_start_where_kinematics_puts_them() {
-    for mode in [JointMode::Multibody, JointMode::Impulse] {
+    for mode in [JointMode::Multibody, JointMode::Impulse, JointMode::Projected] {
         let pat = bundled("tetra4");
         let sim = Simulation::new(
             &pat,
@@ -259,4 +259,45 @@ fn hinge_limits_stop_a_spring_in_both_joint_modes() {
             );
         }
     }
+}
+
+/// The projection's own check: a hanging 8 x 8 Miura sheet folded by springs from flat. Plain impulse
+/// joints open its loops by millimetres; projected ones stay closed, are deterministic, and fold it as far.
+#[test]
+fn projected_joints_close_what_impulse_joints_open() {
+    let pat = bundled("miura_8x8");
+    let h = pat.n_hinges();
+    let run = |mode| {
+        let mut sim = Simulation::new(
+            &pat,
+            Settings {
+                joint_mode: mode,
+                initial_angles: Some(vec![0.0; h]),
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        sim.set_hinge_springs(&vec![0.01; h], &pat.hinge_fold_angles())
+            .unwrap();
+        let mut gap = 0.0_f64;
+        for _ in 0..30 {
+            sim.step(1).unwrap();
+            gap = sim.closure_errors().iter().fold(gap, |m, e| m.max(e.0));
+        }
+        (gap, sim.hinge_angles())
+    };
+    let (impulse_gap, _) = run(JointMode::Impulse);
+    let (gap, angles) = run(JointMode::Projected);
+    assert!(impulse_gap > 1e-3, "impulse joints opened by {impulse_gap} m");
+    assert!(gap < 1e-5, "projected joints opened by {gap} m");
+    let fold_error = angles
+        .iter()
+        .zip(pat.hinge_fold_angles())
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        fold_error.to_degrees() < 2.0,
+        "fold error {} deg",
+        fold_error.to_degrees()
+    );
+    assert_eq!(run(JointMode::Projected).1, angles, "same inputs, same outputs");
 }

@@ -593,7 +593,8 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             .iter()
             .map(|pts| pts.iter().map(|p| p.length()).fold(0.0, f64::max))
             .collect();
-        sim.projector = projection::Projector::new(&sim.bodies, &sim.tile_body, &tiles, &points, &extent);
+        sim.projector = projection::Projector::new(&sim.bodies, &sim.tile_body, &tiles, &points, &extent)
+            .map_err(|reason| bad("joint_mode", "projected", reason))?;
     }
     for h in 0..n_hinges {
         sim.apply_drive(h);

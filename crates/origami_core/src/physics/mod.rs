@@ -843,11 +843,21 @@ impl Simulation {
                 &(),
                 &(),
             );
-            if let Some(projector) = &mut self.projector {
-                projector.project(&mut self.bodies, &self.tile_body);
-            }
+            let projected = match &mut self.projector {
+                Some(projector) => projector.project(&mut self.bodies, &self.tile_body),
+                None => true,
+            };
             self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;
             self.check(sub)?;
+            if !projected {
+                return Err(PhysicsError::Diverged {
+                    time_s: self.time_s,
+                    frame: self.frame,
+                    substep: sub,
+                    tile: 0,
+                    what: "or another made the hinge projection's matrix indefinite".into(),
+                });
+            }
             self.update_angles();
             let mut touched_now = Vec::new();
             for i in 0..self.fingertips.len() {

@@ -101,14 +101,14 @@ fn mat3(m: &glamx::DMat3) -> Matrix3<f64> {
 impl Projector {
     /// Builds the projector of the hinges `hinge_tiles[h]` (tile pair) whose axis end points are
     /// `hinge_points[h][k] = [in tile 0's frame, in tile 1's frame]`; `tile_body` maps tiles to bodies.
-    /// `None` when no hinge joins a dynamic tile.
+    /// `Ok(None)` when no hinge joins a dynamic tile; `Err` (a reason) if faer cannot analyse the pattern.
     pub(super) fn new(
         bodies: &RigidBodySet,
         tile_body: &[RigidBodyHandle],
         hinge_tiles: &[[usize; 2]],
         hinge_points: &[[[Vector3<f64>; 2]; 2]],
         tile_extent: &[f64],
-    ) -> Option<Self> {
+    ) -> Result<Option<Self>, &'static str> {
         let mut block_of_tile = vec![None; tile_body.len()];
         let mut block_tile = Vec::new();
         let mut mass = Vec::new();
@@ -139,7 +139,7 @@ impl Projector {
             .filter(|h| h.blocks.iter().any(Option::is_some))
             .collect();
         if hinges.is_empty() {
-            return None;
+            return Ok(None);
         }
         for h in &hinges {
             if let [Some(a), Some(b)] = h.blocks {
@@ -174,12 +174,12 @@ impl Projector {
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let symbolic =
             factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, Default::default())
-                .ok()?;
+                .map_err(|_| "the hinge projection's symbolic factorisation failed")?;
         let factor_scratch =
             MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         let mean_mass = mass.iter().sum::<f64>() / n_blocks.max(1) as f64;
-        Some(Self {
+        Ok(Some(Self {
             block_tile,
             penalty: PENALTY_PER_MASS * mean_mass,
             mass,
@@ -196,7 +196,7 @@ impl Projector {
             com: vec![Vector3::zeros(); n_blocks],
             rotation: vec![Matrix3::identity(); n_blocks],
             extent,
-        })
+        }))
     }
 
     /// Adds `m` to block (`bi`, `bj`) of the lower triangle (`bi >= bj`; `rank` is `bi`'s position in
@@ -336,9 +336,10 @@ impl Projector {
     /// constraints: one Newton step, and more from fresh factorisations while a gap over
     /// [`GAP_TOLERANCE_M`] is left. The matrix is rebuilt at every call: reusing it over a frame diverged
     /// at once, since at this penalty a slightly stale `J` no longer matches the residuals.
-    pub(super) fn project(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) {
+    /// `false` if the matrix is not numerically positive definite (a pose went NaN or blew up).
+    pub(super) fn project(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> bool {
         if !self.factorise(bodies, tile_body) {
-            return;
+            return false;
         }
         for _ in 0..VELOCITY_ITERATIONS {
             self.fill_rhs(bodies, tile_body, true);
@@ -361,6 +362,7 @@ impl Projector {
             }
             gap = self.close_gaps(bodies, tile_body).1;
         }
+        true
     }
 
     /// One Newton step of the positions toward the hinge constraints, bounded and backtracked (below).

@@ -266,6 +266,15 @@ def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
     assert fold_error_deg < 2.0  # the springs really folded it in the second
 
 
+def test_auto_keeps_impulse_joints_where_straight_crease_lines_cross() -> None:
+    # At 80 deg sectors a Miura's zigzag is nearly straight: its flat vertices are a bifurcation the
+    # projection flipped tiles through, so auto keeps plain impulse joints there.
+    near_grid = origami.Pattern.from_fold(miura_ori(12, 12, sector_deg=80.0, fold_deg=0.0))
+    miura = origami.Pattern.from_fold(miura_ori(12, 12, sector_deg=70.0, fold_deg=0.0))
+    assert origami.Simulation(near_grid).joint_mode == "impulse"
+    assert origami.Simulation(miura).joint_mode == "projected"
+
+
 def test_a_fingertip_lifts_a_corner_of_a_144_tile_sheet_without_tearing_it() -> None:
     # No gravity: the fingertip alone folds the sheet, pushing its far corner tile 4 cm up from below.
     pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))

@@ -20,7 +20,8 @@ use crate::utils::{f64_array, values, without_gil};
 /// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep a sparse
 /// direct solve removes the velocity that would open a hinge and moves the tiles back onto every hinge
 /// constraint, which keeps a 256-tile Miura sheet's loops within about 0.01 mm where plain impulse joints
-/// (``"impulse"``) open by millimetres (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
+/// (``"impulse"``) open by millimetres. Sheets where two straight crease lines cross (a square grid) keep
+/// impulse joints: there the projection can flip tiles over (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
 /// default the root tile is anchored where the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there
 /// is no ground, and every hinge starts at the pattern's ``edges_foldAngle``.
 ///
@@ -159,7 +160,7 @@ impl Simulation {
                 "joint_mode must be 'auto', 'multibody', 'impulse' or 'projected', got {joint_mode:?}"
             ))
         })?;
-        let steps = joint_mode.resolve(pattern.inner.n_tiles()).default_steps();
+        let steps = joint_mode.resolve(&pattern.inner).default_steps();
         let (substeps, solver_iterations) =
             (substeps.unwrap_or(steps.0), solver_iterations.unwrap_or(steps.1));
         let settings = Settings {

@@ -263,7 +263,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     let n_hinges = pattern.n_hinges();
     validate(&settings, n_tiles, n_hinges)?;
     let kin = Kinematics::new(pattern, settings.root)?;
-    let joint_mode = settings.joint_mode.resolve(n_tiles);
+    let joint_mode = settings.joint_mode.resolve(pattern);
     let initial = settings
         .initial_angles
         .clone()

@@ -137,10 +137,15 @@ impl JointMode {
         }
     }
 
-    /// The formulation a world of `n_tiles` tiles gets: [`JointMode::Auto`] resolved, any other as is.
-    pub fn resolve(self, n_tiles: usize) -> Self {
+    /// The formulation `pattern` gets: [`JointMode::Auto`] resolved, any other as is. Above
+    /// [`AUTO_MULTIBODY_MAX_TILES`] tiles, `auto` projects the joints unless two nearly straight crease
+    /// lines cross somewhere ([`crossing_crease_lines`]): at such a vertex the flat sheet is a bifurcation
+    /// the projection cannot step through (a 12 x 12 Miura with 80 deg sectors flipped tiles over), so
+    /// those sheets keep plain impulse joints.
+    pub fn resolve(self, pattern: &Pattern) -> Self {
         match self {
-            Self::Auto if n_tiles <= AUTO_MULTIBODY_MAX_TILES => Self::Multibody,
+            Self::Auto if pattern.n_tiles() <= AUTO_MULTIBODY_MAX_TILES => Self::Multibody,
+            Self::Auto if crossing_crease_lines(pattern) => Self::Impulse,
             Self::Auto => Self::Projected,
             mode => mode,
         }
@@ -167,7 +172,34 @@ impl JointMode {
     }
 }
 
-/// Above this many tiles, [`JointMode::Auto`] uses projected joints (see `docs/physics.md`).
+/// Two hinges at a vertex count as one straight crease line when their directions are at least this far
+/// apart (a Miura vertex's zigzag pair is `2 * sector`: 120 deg at 60 deg sectors, 160 deg at 80).
+pub const STRAIGHT_CREASE_RAD: f64 = 150.0 * std::f64::consts::PI / 180.0;
+
+/// Whether some vertex of `pattern` has two or more nearly straight crease lines through it (pairs of its
+/// hinges at least [`STRAIGHT_CREASE_RAD`] apart), as a square grid's vertices do and a Miura's do not.
+pub fn crossing_crease_lines(pattern: &Pattern) -> bool {
+    let mut directions: std::collections::HashMap<usize, Vec<Vec3>> = std::collections::HashMap::new();
+    for hinge in pattern.hinges() {
+        let [a, b] = hinge.axis_vertices;
+        let d = pattern.vertices()[b] - pattern.vertices()[a];
+        if let Some(d) = d.try_normalize(1e-12) {
+            directions.entry(a).or_default().push(d);
+            directions.entry(b).or_default().push(-d);
+        }
+    }
+    let cos_straight = STRAIGHT_CREASE_RAD.cos();
+    directions.values().any(|dirs| {
+        let mut lines = 0;
+        for (i, u) in dirs.iter().enumerate() {
+            lines += dirs[i + 1..].iter().filter(|v| u.dot(v) <= cos_straight).count();
+        }
+        lines >= 2
+    })
+}
+
+/// Above this many tiles, [`JointMode::Auto`] uses projected joints, or impulse joints on a sheet with
+/// crossing straight crease lines (see [`JointMode::resolve`] and `docs/physics.md`).
 pub const AUTO_MULTIBODY_MAX_TILES: usize = 128;
 
 /// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.

@@ -21,9 +21,10 @@ use crate::utils::{f64_array, values, without_gil};
 /// direct solve removes the velocity that would open a hinge and moves the tiles back onto every hinge
 /// constraint, which keeps a 256-tile Miura sheet's loops within about 0.01 mm where plain impulse joints
 /// (``"impulse"``) open by millimetres. Sheets where two straight crease lines cross (a square grid) keep
-/// impulse joints: there the projection can flip tiles over (see ``docs/physics.md``). Hinged tile pairs never collide; every other pair does (``tile_contacts``). By
-/// default the root tile is anchored where the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there
-/// is no ground, and every hinge starts at the pattern's ``edges_foldAngle``.
+/// impulse joints: there the projection can flip tiles over (see ``docs/physics.md``). Hinged tile pairs
+/// never collide; every other pair does (``tile_contacts``). By default the root tile is anchored where
+/// the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there is no ground, and every hinge starts at
+/// the pattern's ``edges_foldAngle``.
 ///
 /// Every setting is keyword-only, SI, angles in rad:
 ///

@@ -264,6 +264,8 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     validate(&settings, n_tiles, n_hinges)?;
     let kin = Kinematics::new(pattern, settings.root)?;
     let joint_mode = settings.joint_mode.resolve(pattern);
+    // Impulse and projected worlds hold every hinge by an impulse joint; a multibody world only its loops.
+    let all_impulse = joint_mode != JointMode::Multibody;
     let initial = settings
         .initial_angles
         .clone()
@@ -296,9 +298,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         let anchored = settings.anchors.contains(&tile);
         // Anchors that are not tree roots are welded by an impulse joint below (a multibody link cannot be
         // fixed), so only roots become fixed bodies.
-        let fixed = anchored
-            && (kin.tile_parent()[tile].is_none()
-                || matches!(joint_mode, JointMode::Impulse | JointMode::Projected));
+        let fixed = anchored && (kin.tile_parent()[tile].is_none() || all_impulse);
         let pose = pose_from_rigid(&world_from_tile[tile].compose(&Rigid {
             rotation: Mat3::identity(),
             translation: centroid,
@@ -406,7 +406,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             .limits(limits)
             .build();
         let rest = hinge.rest_angle.unwrap_or(0.0);
-        let joint_ref = if joint_mode == JointMode::Multibody && in_tree[h] {
+        let joint_ref = if !all_impulse && in_tree[h] {
             let handle = multibody_joints
                 .insert(tile_body[near], tile_body[far], joint, true)
                 .ok_or_else(|| bad("joint_mode", "multibody", "rapier refused a tree joint"))?;
@@ -551,9 +551,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         tile_component,
         component_last_touch_s: vec![f64::NEG_INFINITY; n_components],
         hinges,
-        drift_hinges: (0..n_hinges)
-            .filter(|&h| matches!(joint_mode, JointMode::Impulse | JointMode::Projected) || !in_tree[h])
-            .collect(),
+        drift_hinges: (0..n_hinges).filter(|&h| all_impulse || !in_tree[h]).collect(),
         loop_hinges,
         fingertips: Vec::new(),
         joint_mode,

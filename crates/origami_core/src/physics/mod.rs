@@ -179,17 +179,17 @@ pub const STRAIGHT_CREASE_RAD: f64 = 150.0 * std::f64::consts::PI / 180.0;
 /// Whether some vertex of `pattern` has two or more nearly straight crease lines through it (pairs of its
 /// hinges at least [`STRAIGHT_CREASE_RAD`] apart), as a square grid's vertices do and a Miura's do not.
 pub fn crossing_crease_lines(pattern: &Pattern) -> bool {
-    let mut directions: std::collections::HashMap<usize, Vec<Vec3>> = std::collections::HashMap::new();
+    let mut directions: Vec<Vec<Vec3>> = vec![Vec::new(); pattern.vertices().len()];
     for hinge in pattern.hinges() {
         let [a, b] = hinge.axis_vertices;
         let d = pattern.vertices()[b] - pattern.vertices()[a];
         if let Some(d) = d.try_normalize(1e-12) {
-            directions.entry(a).or_default().push(d);
-            directions.entry(b).or_default().push(-d);
+            directions[a].push(d);
+            directions[b].push(-d);
         }
     }
     let cos_straight = STRAIGHT_CREASE_RAD.cos();
-    directions.values().any(|dirs| {
+    directions.iter().any(|dirs| {
         let mut lines = 0;
         for (i, u) in dirs.iter().enumerate() {
             lines += dirs[i + 1..].iter().filter(|v| u.dot(v) <= cos_straight).count();
@@ -422,13 +422,16 @@ pub(super) fn to_glam(v: &Vec3) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
-fn from_glam(v: Vector) -> Vec3 {
+pub(super) fn from_glam(v: Vector) -> Vec3 {
     Vec3::new(v.x, v.y, v.z)
 }
 
+pub(super) fn mat3_from_glam(m: &glamx::DMat3) -> Mat3 {
+    Mat3::from_fn(|r, c| m.col(c)[r])
+}
+
 pub(super) fn rigid_from_pose(pose: &Pose) -> Rigid {
-    let m = glamx::DMat3::from_quat(pose.rotation);
-    let rotation = Mat3::from_fn(|r, c| m.col(c)[r]);
+    let rotation = mat3_from_glam(&glamx::DMat3::from_quat(pose.rotation));
     Rigid {
         rotation,
         translation: from_glam(pose.translation),

@@ -26,6 +26,8 @@ use faer::{Conj, MatMut, Par, Side};
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 use rapier3d_f64::prelude::*;
 
+use super::{from_glam, mat3_from_glam, to_glam};
+
 /// `1 / mu` relative to the mean tile mass: a solve leaves about `1 / PENALTY_PER_MASS` of the error it
 /// can close. On a hanging 16 x 16 Miura sheet (8 substeps x 2 iterations, before rapier's hinge rows were
 /// unlocked) 1e4 left 1.1 mm, 1e5 0.36 mm, 1e6 0.11 mm, 1e7 0.035 mm.
@@ -43,7 +45,7 @@ const EXTRA_STEPS: usize = 3;
 
 /// One hinge: its tiles, their blocks among the unknowns (`None`: a fixed tile), and its two axis end
 /// points in each tile's body frame.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 struct Hinge {
     tiles: [usize; 2],
     blocks: [Option<usize>; 2],
@@ -75,6 +77,9 @@ pub(super) struct Projector {
     rotation: Vec<Matrix3<f64>>,
     /// Per block, the farthest corner of its tile from its centroid, m (for the step bound).
     extent: Vec<f64>,
+    /// A position step's start poses and solution, kept between calls so the hot path does not allocate.
+    start: Vec<Pose>,
+    step: Vec<f64>,
 }
 
 /// One point's velocity Jacobian on a body with centre of mass `com`: `[I, -[r]x]`, `r = p - com`.
@@ -84,18 +89,6 @@ fn point_jacobian(p: &Vector3<f64>, com: &Vector3<f64>) -> Matrix3x6<f64> {
     j.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
     j.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r.cross_matrix());
     j
-}
-
-fn vec3(v: Vector) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, v.z)
-}
-
-fn glam3(v: &Vector3<f64>) -> Vector {
-    Vector::new(v.x, v.y, v.z)
-}
-
-fn mat3(m: &glamx::DMat3) -> Matrix3<f64> {
-    Matrix3::from_fn(|r, c| m.col(c)[r])
 }
 
 impl Projector {
@@ -121,7 +114,7 @@ impl Projector {
                 block_tile.push(tile);
                 let props = &rb.mass_properties().local_mprops;
                 mass.push(props.mass());
-                local_inertia.push(mat3(&props.reconstruct_inertia_matrix()));
+                local_inertia.push(mat3_from_glam(&props.reconstruct_inertia_matrix()));
                 extent.push(tile_extent[tile]);
             }
         }
@@ -196,6 +189,8 @@ impl Projector {
             com: vec![Vector3::zeros(); n_blocks],
             rotation: vec![Matrix3::identity(); n_blocks],
             extent,
+            start: Vec::with_capacity(n_blocks),
+            step: vec![0.0; n],
         }))
     }
 
@@ -226,7 +221,7 @@ impl Projector {
         side: usize,
     ) -> Vector3<f64> {
         let pose = bodies[tile_body[h.tiles[side]]].position();
-        vec3(pose.transform_point(glam3(&h.points[k][side])))
+        from_glam(pose.transform_point(to_glam(&h.points[k][side])))
     }
 
     /// Reads the blocks' poses and factorises this configuration's matrix. `false` if it is not
@@ -234,8 +229,8 @@ impl Projector {
     fn factorise(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> bool {
         for (k, &tile) in self.block_tile.iter().enumerate() {
             let rb = &bodies[tile_body[tile]];
-            self.com[k] = vec3(rb.center_of_mass());
-            self.rotation[k] = mat3(&glamx::DMat3::from_quat(rb.position().rotation));
+            self.com[k] = from_glam(rb.center_of_mass());
+            self.rotation[k] = mat3_from_glam(&glamx::DMat3::from_quat(rb.position().rotation));
         }
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..self.block_tile.len() {
@@ -249,7 +244,7 @@ impl Projector {
         }
         let pen = self.penalty;
         for hi in 0..self.hinges.len() {
-            let h = self.hinges[hi].clone();
+            let h = self.hinges[hi];
             for k in 0..2 {
                 let p = Self::world_point(bodies, tile_body, &h, k, 0);
                 let j: [Option<Matrix3x6<f64>>; 2] =
@@ -300,7 +295,7 @@ impl Projector {
                 let e = if velocity {
                     let v = [0, 1].map(|s| {
                         let rb = &bodies[tile_body[h.tiles[s]]];
-                        vec3(rb.velocity_at_point(glam3(&p[0])))
+                        from_glam(rb.velocity_at_point(to_glam(&p[0])))
                     });
                     v[0] - v[1]
                 } else {
@@ -353,24 +348,24 @@ impl Projector {
                 rb.set_angvel(angvel, false);
             }
         }
-        let mut gap = self.close_gaps(bodies, tile_body).1;
+        let mut gap = self.close_gaps(bodies, tile_body);
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again.
         for _ in 0..EXTRA_STEPS {
             if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body) {
                 break;
             }
-            gap = self.close_gaps(bodies, tile_body).1;
+            gap = self.close_gaps(bodies, tile_body);
         }
         true
     }
 
     /// One Newton step of the positions toward the hinge constraints, bounded and backtracked (below).
-    /// Returns the worst gap before and after it, m.
-    fn close_gaps(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> (f64, f64) {
+    /// Returns the worst gap after it, m.
+    fn close_gaps(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> f64 {
         let before = self.fill_rhs(bodies, tile_body, false);
         if before == 0.0 {
-            return (0.0, 0.0);
+            return 0.0;
         }
         self.solve();
         // Near a singular configuration (a flat sheet's vertices) the linearised closure asks for motions
@@ -383,17 +378,15 @@ impl Projector {
             .fold(0.0_f64, f64::max);
         let bound = MAX_STEP_PER_GAP * before;
         let mut scale = if largest > bound { bound / largest } else { 1.0 };
-        let start: Vec<Pose> = self
-            .block_tile
-            .iter()
-            .map(|&t| *bodies[tile_body[t]].position())
-            .collect();
-        let step = self.rhs.clone();
+        self.start.clear();
+        self.start
+            .extend(self.block_tile.iter().map(|&t| *bodies[tile_body[t]].position()));
+        self.step.copy_from_slice(&self.rhs);
         // Backtracking: far from the linearisation's reach (a sheet unfolding toward flat) the full step can
         // open the hinges further; halve it until it closes them, or keep the tiles where they were.
         let mut after = before;
         for _ in 0..BACKTRACKS {
-            self.move_tiles(bodies, tile_body, &start, &step, scale);
+            self.move_tiles(bodies, tile_body, scale);
             after = self.fill_rhs(bodies, tile_body, false);
             if after < before {
                 break;
@@ -401,26 +394,19 @@ impl Projector {
             scale *= 0.5;
         }
         if after >= before {
-            self.move_tiles(bodies, tile_body, &start, &step, 0.0);
+            self.move_tiles(bodies, tile_body, 0.0);
             after = before;
         }
-        (before, after)
+        after
     }
 
-    /// Puts every block at `start` displaced by `scale * step` (6 per block: centre-of-mass shift and
-    /// rotation vector).
-    fn move_tiles(
-        &self,
-        bodies: &mut RigidBodySet,
-        tile_body: &[RigidBodyHandle],
-        start: &[Pose],
-        step: &[f64],
-        scale: f64,
-    ) {
+    /// Puts every block at its start pose displaced by `scale` times the step (6 per block: centre-of-mass
+    /// shift and rotation vector).
+    fn move_tiles(&self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle], scale: f64) {
         for (k, &tile) in self.block_tile.iter().enumerate() {
-            let d = Vector6::from_column_slice(&step[6 * k..6 * k + 6]) * scale;
+            let d = Vector6::from_column_slice(&self.step[6 * k..6 * k + 6]) * scale;
             let rb = &mut bodies[tile_body[tile]];
-            let pose = start[k];
+            let pose = self.start[k];
             let com = pose.transform_point(rb.mass_properties().local_mprops.local_com);
             let turn = glamx::DQuat::from_scaled_axis(Vector::new(d[3], d[4], d[5]));
             let new_com = com + Vector::new(d[0], d[1], d[2]);

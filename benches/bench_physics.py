@@ -75,11 +75,47 @@ def ours(
     }
 
 
+def best_rung(models: list[str]) -> None:
+    """Ours against MuJoCo's most accurate ladder rung only (the top of `LADDER_SUBSTEPS` with the last of
+    `LADDER_VARIANTS`): for sheets where the ladder cannot reach our drift and climbing it all takes long."""
+    n_sub = mujoco_peer.LADDER_SUBSTEPS[-1]
+    label, tc_steps, solimp = mujoco_peer.LADDER_VARIANTS[-1]
+    dt = mujoco_peer.FRAME_S / n_sub
+    print(f"MuJoCo at {n_sub} substeps, {label}")
+    for name in models:
+        pattern, q_star = mujoco_peer.fold_targets(name)
+        for contacts in (True, False):
+            mine = ours(pattern, q_star, duration_s=DURATION_S[name], contacts=contacts)
+            mj = mujoco_peer.run_fold_release(
+                pattern,
+                q_star,
+                duration_s=DURATION_S[name],
+                contacts=contacts,
+                substeps=n_sub,
+                eq_solref=None if tc_steps is None else (tc_steps * dt, 1.0),
+                eq_solimp=solimp,
+            )
+            print(
+                f"{name:12s} {'on' if contacts else 'off':8s} | ours {mine['rtf']:.3g}x, "
+                f"{mine['drift_mm_max']:.4f} mm ({mine['joint_mode']}) | MuJoCo {mj['rtf']:.3g}x, "
+                f"{mj['drift_mm_max']:.3f} mm{' (unstable)' if mj.get('unstable') else ''} | "
+                f"{mine['rtf'] / mj['rtf']:.1f}x",
+                flush=True,
+            )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", nargs="*", default=list(DURATION_S))
     parser.add_argument("--json", type=pathlib.Path)
+    parser.add_argument(
+        "--best-rung", action="store_true", help="time MuJoCo at its most accurate ladder rung only"
+    )
     args = parser.parse_args(argv)
+    if args.best_rung:
+        print(f"{mujoco_peer.machine()}")
+        best_rung(args.models)
+        return 0
     rows = []
     print(f"{mujoco_peer.machine()}")
     header = (

@@ -152,7 +152,8 @@ def test_sensor_fault_aborts_with_heaters_off(rig, fault):
             r.robot.saturate_channel(1, fault)
         t_fault["t"] = time.monotonic()
 
-    threading.Timer(1.5, inject).start()
+    # Mid-fold: the fold to 80 deg settled in 1.27 s once on a fresh CI run, before a fault at 1.5 s.
+    threading.Timer(0.8, inject).start()
     result = r.run(program([80.0, 80.0, 0.0]))
     assert result.reason == "sensor", result.message
     assert "channel 1 (hinge 1)" in result.message

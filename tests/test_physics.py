@@ -266,13 +266,52 @@ def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
     assert fold_error_deg < 2.0  # the springs really folded it in the second
 
 
-def test_auto_keeps_impulse_joints_where_straight_crease_lines_cross() -> None:
-    # At 80 deg sectors a Miura's zigzag is nearly straight: its flat vertices are a bifurcation the
-    # projection flipped tiles through, so auto keeps plain impulse joints there.
-    near_grid = origami.Pattern.from_fold(miura_ori(12, 12, sector_deg=80.0, fold_deg=0.0))
-    miura = origami.Pattern.from_fold(miura_ori(12, 12, sector_deg=70.0, fold_deg=0.0))
-    assert origami.Simulation(near_grid).joint_mode == "impulse"
-    assert origami.Simulation(miura).joint_mode == "projected"
+@pytest.mark.parametrize("sector_deg", [60.0, 89.9])
+def test_projected_joints_hold_a_hanging_near_square_grid(sector_deg: float) -> None:
+    # At 89.9 deg sectors a 12 x 12 Miura is a square grid: straight crease lines cross at every flat
+    # vertex, a bifurcation that the first projected joints stepped through with tiles flipped over and
+    # hinges open by 12-33 mm. It hangs from its anchored corner under gravity, springs pulling it flat.
+    flat = origami.Pattern.from_fold(miura_ori(12, 12, sector_deg=sector_deg, fold_deg=0.0))
+    h = flat.n_hinges
+    sim = origami.Simulation(flat, initial_angles=np.zeros(h))
+    assert sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(h, 0.01), rest=np.zeros(h))
+    gap = 0.0
+    for _ in range(60):
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+    assert gap < 0.1e-3
+    assert np.degrees(np.abs(sim.hinge_angles()).max()) < 20.0  # it sags; no tile flipped over
+
+
+def test_a_projected_spring_balances_gravity_where_the_multibody_does() -> None:
+    # A 3 cm tile on a 0.01 N m/rad hinge, hanging from an anchored tile under gravity. The projection
+    # applies the spring and gravity inside its implicit solve, so the sag does not depend on the step:
+    # with rapier's joint motor carrying the spring it hung 4.8 deg at 2 substeps instead of 2.2.
+    side = 0.03
+    fold = {
+        "file_spec": 1.1,
+        "vertices_coords": [[0, 0], [side, 0], [2 * side, 0], [2 * side, side], [side, side], [0, side]],
+        "edges_vertices": [[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [5, 0], [1, 4]],
+        "edges_assignment": ["B", "B", "B", "B", "B", "B", "V"],
+        "faces_vertices": [[0, 1, 4, 5], [1, 2, 3, 4]],
+    }
+    pat = origami.Pattern.from_fold(fold)
+    sag = {}
+    for mode, steps in [("multibody", 8), ("projected", 2), ("projected", 1)]:
+        sim = origami.Simulation(pat, joint_mode=mode, substeps=steps, solver_iterations=steps)
+        sim.set_hinge_springs(stiffness=[0.01], rest=[0.0])
+        sim.step(90)
+        assert abs(sim.hinge_velocities()[0]) < np.radians(0.1)  # at rest
+        sag[(mode, steps)] = float(np.degrees(sim.hinge_angles()[0]))
+    for key, deg in sag.items():
+        assert deg == pytest.approx(sag[("multibody", 8)], abs=0.01), key
+    # And near the static balance m g l cos(theta) = k theta of a full 3 cm square (the collider's 1.5 mm
+    # inset at the hinge and knife-edged free edges move the mass a little).
+    mass, lever, theta = side * side * 1.5e-3 * 1900.0, side / 2, 0.0
+    for _ in range(50):
+        theta = -mass * 9.81 * lever * np.cos(theta) / 0.01
+    assert sag[("multibody", 8)] == pytest.approx(np.degrees(theta), rel=0.05)
 
 
 def test_a_fingertip_lifts_a_corner_of_a_144_tile_sheet_without_tearing_it() -> None:

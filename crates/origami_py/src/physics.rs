@@ -17,11 +17,11 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// Each tile is a dynamic body whose collider is its polygon extruded by its thickness. The BFS tree of
 /// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge an impulse joint; with
-/// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep a sparse
-/// direct solve removes the velocity that would open a hinge and moves the tiles back onto every hinge
-/// constraint, which keeps a 256-tile Miura sheet's loops within about 0.01 mm where plain impulse joints
-/// (``"impulse"``) open by millimetres. Sheets where two straight crease lines cross (a square grid) keep
-/// impulse joints: there the projection can flip tiles over (see ``docs/physics.md``). Hinged tile pairs
+/// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep one
+/// sparse direct solve applies gravity and the hinge springs and motors, removes the velocity that would
+/// open a hinge, and moves the tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
+/// loops within about 0.02 mm where plain impulse joints (``"impulse"``) open by millimetres, and runs
+/// sheet16 at about 170x real time (see ``docs/physics.md``). Hinged tile pairs
 /// never collide; every other pair does (``tile_contacts``). By default the root tile is anchored where
 /// the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there is no ground, and every hinge starts at
 /// the pattern's ``edges_foldAngle``.

@@ -417,10 +417,13 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 .set_motor_position(rest, stiffness, damping)
                 .set_motor_max_force(f64::MAX);
             if joint_mode == JointMode::Projected {
-                // The projection holds the hinge; rapier keeps only its spring, motor and limit rows.
-                // Left locked too, its Gauss-Seidel rows fought the projection at 8 iterations and the
-                // loops of a 256-tile sheet opened by 24 mm.
-                joint.data.locked_axes = JointAxesMask::empty();
+                // The projection holds the hinge and applies its drives (the motor is removed by
+                // `apply_drive`). rapier keeps the hinge rows, velocity-only (no position correction at a
+                // natural frequency of 0), so that a contact's impulse moves the tiles hinged to the one
+                // it pushes, not that light tile alone: without them, a fingertip lifting a 144-tile
+                // sheet's corner opened its hinges by 5.4 mm. With rapier's default stiff correction the
+                // rows fought the projection, and a 256-tile sheet's loops opened by 24 mm.
+                joint.data.softness = SpringCoefficients::new(0.0, 1.0);
             }
             JointRef::Impulse(impulse_joints.insert(tile_body[near], tile_body[far], joint, true))
         };
@@ -591,8 +594,17 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             .iter()
             .map(|pts| pts.iter().map(|p| p.length()).fold(0.0, f64::max))
             .collect();
-        sim.projector = projection::Projector::new(&sim.bodies, &sim.tile_body, &tiles, &points, &extent)
-            .map_err(|reason| bad("joint_mode", "projected", reason))?;
+        let axes: Vec<Vec3> = sim.hinges.iter().map(|h| h.axis).collect();
+        sim.projector = projection::Projector::new(
+            &sim.bodies,
+            &sim.tile_body,
+            &tiles,
+            &points,
+            &axes,
+            &extent,
+            Vec3::from(sim.settings.gravity),
+        )
+        .map_err(|reason| bad("joint_mode", "projected", reason))?;
     }
     for h in 0..n_hinges {
         sim.apply_drive(h);

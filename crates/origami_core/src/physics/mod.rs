@@ -137,15 +137,11 @@ impl JointMode {
         }
     }
 
-    /// The formulation `pattern` gets: [`JointMode::Auto`] resolved, any other as is. Above
-    /// [`AUTO_MULTIBODY_MAX_TILES`] tiles, `auto` projects the joints unless two nearly straight crease
-    /// lines cross somewhere ([`crossing_crease_lines`]): at such a vertex the flat sheet is a bifurcation
-    /// the projection cannot step through (a 12 x 12 Miura with 80 deg sectors flipped tiles over), so
-    /// those sheets keep plain impulse joints.
+    /// The formulation `pattern` gets: [`JointMode::Auto`] resolved, any other as is. `auto` keeps the
+    /// multibody up to [`AUTO_MULTIBODY_MAX_TILES`] tiles and projects the joints above.
     pub fn resolve(self, pattern: &Pattern) -> Self {
         match self {
             Self::Auto if pattern.n_tiles() <= AUTO_MULTIBODY_MAX_TILES => Self::Multibody,
-            Self::Auto if crossing_crease_lines(pattern) => Self::Impulse,
             Self::Auto => Self::Projected,
             mode => mode,
         }
@@ -153,7 +149,7 @@ impl JointMode {
 
     /// Substeps per frame and solver iterations that suit this (resolved) formulation: 8 and 8, or 2 and 2
     /// for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
-    /// 0.01 mm at about real time; more steps cost 4-5x for little: `docs/physics.md`).
+    /// 0.02 mm at about real time; more steps cost 4-5x for little: `docs/physics.md`).
     pub fn default_steps(self) -> (usize, usize) {
         match self {
             Self::Projected => (2, 2),
@@ -172,34 +168,9 @@ impl JointMode {
     }
 }
 
-/// Two hinges at a vertex count as one straight crease line when their directions are at least this far
-/// apart (a Miura vertex's zigzag pair is `2 * sector`: 120 deg at 60 deg sectors, 160 deg at 80).
-pub const STRAIGHT_CREASE_RAD: f64 = 150.0 * std::f64::consts::PI / 180.0;
-
-/// Whether some vertex of `pattern` has two or more nearly straight crease lines through it (pairs of its
-/// hinges at least [`STRAIGHT_CREASE_RAD`] apart), as a square grid's vertices do and a Miura's do not.
-pub fn crossing_crease_lines(pattern: &Pattern) -> bool {
-    let mut directions: Vec<Vec<Vec3>> = vec![Vec::new(); pattern.vertices().len()];
-    for hinge in pattern.hinges() {
-        let [a, b] = hinge.axis_vertices;
-        let d = pattern.vertices()[b] - pattern.vertices()[a];
-        if let Some(d) = d.try_normalize(1e-12) {
-            directions[a].push(d);
-            directions[b].push(-d);
-        }
-    }
-    let cos_straight = STRAIGHT_CREASE_RAD.cos();
-    directions.iter().any(|dirs| {
-        let mut lines = 0;
-        for (i, u) in dirs.iter().enumerate() {
-            lines += dirs[i + 1..].iter().filter(|v| u.dot(v) <= cos_straight).count();
-        }
-        lines >= 2
-    })
-}
-
-/// Above this many tiles, [`JointMode::Auto`] uses projected joints, or impulse joints on a sheet with
-/// crossing straight crease lines (see [`JointMode::resolve`] and `docs/physics.md`).
+/// Above this many tiles, [`JointMode::Auto`] uses projected joints (see `docs/physics.md`: below it the
+/// multibody holds the small demos' contacts at their 8 x 8 steps, where projected joints at 2 x 2 let a
+/// fingertip slip through a tile).
 pub const AUTO_MULTIBODY_MAX_TILES: usize = 128;
 
 /// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.
@@ -711,7 +682,8 @@ impl Simulation {
     /// Writes hinge `h`'s drive into its joint's motor.
     ///
     /// On a multibody joint the passive spring is rapier's implicit joint spring and the motor is the
-    /// actuator alone. An impulse joint has no spring, so its motor carries both: two springs
+    /// actuator alone. With projected joints the projection applies both (see `projection::HingeDrive`).
+    /// An impulse joint has no spring, so its motor carries both: two springs
     /// `k1 (q - r1) + k2 (q - r2)` are one spring of stiffness `k1 + k2` at the weighted rest angle.
     fn apply_drive(&mut self, h: usize) {
         let s = &self.settings;
@@ -742,6 +714,23 @@ impl Simulation {
                             link.joint.data.motor_axes.remove(JointAxesMask::ANG_X);
                         }
                     }
+                }
+            }
+            JointRef::Impulse(handle) if self.projector.is_some() => {
+                let drive = projection::HingeDrive {
+                    stiffness: hinge.stiffness,
+                    damping: hinge.damping,
+                    rest: hinge.rest,
+                    motor_stiffness: k,
+                    motor_damping: c,
+                    motor_target: target,
+                    motor_max_torque: s.actuator_max_torque_n_m,
+                };
+                if let Some(joint) = self.impulse_joints.get_mut(handle, true) {
+                    joint.data.motor_axes.remove(JointAxesMask::ANG_X);
+                }
+                if let Some(projector) = &mut self.projector {
+                    projector.set_drive(h, drive);
                 }
             }
             JointRef::Impulse(handle) => {
@@ -863,8 +852,14 @@ impl Simulation {
             for tip in &self.fingertips {
                 tip.drive(alpha, dt, &self.settings, &mut self.bodies);
             }
+            // With projected joints, gravity is part of the projection's velocity update.
+            let gravity = if self.projector.is_some() {
+                Vector::ZERO
+            } else {
+                Vector::from(self.settings.gravity)
+            };
             self.pipeline.step(
-                Vector::from(self.settings.gravity),
+                gravity,
                 &self.params,
                 &mut self.islands,
                 &mut self.broad_phase,
@@ -878,8 +873,14 @@ impl Simulation {
                 &(),
                 &(),
             );
+            if self.projector.is_some() {
+                self.update_angles();
+            }
+            let hinges = &self.hinges;
             let projected = match &mut self.projector {
-                Some(projector) => projector.project(&mut self.bodies, &self.tile_body),
+                Some(projector) => {
+                    projector.project(&mut self.bodies, &self.tile_body, |h| hinges[h].angle, dt)
+                }
                 None => true,
             };
             self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;

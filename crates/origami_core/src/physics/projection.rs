@@ -39,14 +39,55 @@ const MAX_STEP_PER_GAP: f64 = 30.0;
 /// Halvings of a position step that does not close the gaps.
 const BACKTRACKS: usize = 4;
 /// A gap left above this after a position step, m, gets up to [`EXTRA_STEPS`] more, each from a fresh
-/// factorisation (a tenth of the 0.1 mm).
-const GAP_TOLERANCE_M: f64 = 1.0e-5;
-const EXTRA_STEPS: usize = 3;
+/// factorisation: a fifth of the 0.1 mm. Each halving of it costs about a tenth more time on the
+/// 32 x 32 Miura sheet (10 um: 0.7-0.9x real time; 20 um: 1.1x; 50 um: 1.1-1.2x).
+const GAP_TOLERANCE_M: f64 = 2.0e-5;
+/// Near flat, where the linearisation converges only linearly, the first frames of a fold from flat
+/// took up to 12 of them.
+const EXTRA_STEPS: usize = 20;
+
+/// What turns a hinge, applied inside the velocity solve: a passive spring `-k (theta - rest) - c omega`
+/// and an actuator's position motor of the same form, its torque clamped to `max_torque`. Solved
+/// implicitly with the whole sheet's inertia, so a stiff spring on a light tile needs no small step and
+/// holds its load exactly (rapier's joint motors see only the two tiles of their hinge: at 2 substeps a
+/// 0.01 N m/rad spring held sheet16's corner 2.5 deg off under gravity).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct HingeDrive {
+    pub stiffness: f64,
+    pub damping: f64,
+    pub rest: f64,
+    pub motor_stiffness: f64,
+    pub motor_damping: f64,
+    pub motor_target: f64,
+    pub motor_max_torque: f64,
+}
+
+impl HingeDrive {
+    /// This substep's implicit stiffness and damping, and the explicit torque at the hinge's angle
+    /// `theta` (N m/rad, N m s/rad, N m). An actuator whose spring asks for more than its torque limit
+    /// pushes with the limit, explicitly; its damping stays implicit (explicit, it made a tetrahedron's
+    /// light flaps flap at 8 substeps).
+    fn linearise(&self, theta: f64) -> (f64, f64, f64) {
+        let passive = -self.stiffness * (theta - self.rest);
+        let motor = -self.motor_stiffness * (theta - self.motor_target);
+        let damping = self.damping + self.motor_damping;
+        if motor.abs() <= self.motor_max_torque {
+            (self.stiffness + self.motor_stiffness, damping, passive + motor)
+        } else {
+            let limit = self.motor_max_torque;
+            (self.stiffness, damping, passive + motor.clamp(-limit, limit))
+        }
+    }
+}
 
 /// One hinge: its tiles, their blocks among the unknowns (`None`: a fixed tile), and its two axis end
 /// points in each tile's body frame.
 #[derive(Debug, Clone, Copy)]
 struct Hinge {
+    /// The simulation's index of this hinge.
+    index: usize,
+    /// Its axis in tile 0's frame.
+    axis: Vector3<f64>,
     tiles: [usize; 2],
     blocks: [Option<usize>; 2],
     /// `points[k] = [in tile 0's frame, in tile 1's frame]`.
@@ -62,6 +103,13 @@ pub(super) struct Projector {
     mass: Vec<f64>,
     local_inertia: Vec<Matrix3<f64>>,
     hinges: Vec<Hinge>,
+    /// Per simulation hinge, its drive; per projector hinge, this substep's implicit coefficient
+    /// `dt^2 k + dt c` and explicit impulse (N m s) about its axis.
+    drives: Vec<HingeDrive>,
+    drive_weight: Vec<f64>,
+    drive_impulse: Vec<f64>,
+    /// Gravity, m/s^2, applied here rather than by rapier (see [`Projector::project`]).
+    gravity: Vector3<f64>,
     penalty: f64,
     /// Lower triangle of the matrix, compressed by columns; its values are rebuilt every substep.
     col_ptr: Vec<usize>,
@@ -100,7 +148,9 @@ impl Projector {
         tile_body: &[RigidBodyHandle],
         hinge_tiles: &[[usize; 2]],
         hinge_points: &[[[Vector3<f64>; 2]; 2]],
+        hinge_axes: &[Vector3<f64>],
         tile_extent: &[f64],
+        gravity: Vector3<f64>,
     ) -> Result<Option<Self>, &'static str> {
         let mut block_of_tile = vec![None; tile_body.len()];
         let mut block_tile = Vec::new();
@@ -123,7 +173,10 @@ impl Projector {
         let mut hinges: Vec<Hinge> = hinge_tiles
             .iter()
             .zip(hinge_points)
-            .map(|(&tiles, &points)| Hinge {
+            .enumerate()
+            .map(|(index, (&tiles, &points))| Hinge {
+                index,
+                axis: hinge_axes[index],
                 tiles,
                 blocks: [block_of_tile[tiles[0]], block_of_tile[tiles[1]]],
                 points,
@@ -172,7 +225,12 @@ impl Projector {
             MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         let mean_mass = mass.iter().sum::<f64>() / n_blocks.max(1) as f64;
+        let n_hinges = hinges.len();
         Ok(Some(Self {
+            gravity,
+            drives: vec![HingeDrive::default(); hinge_tiles.len()],
+            drive_weight: vec![0.0; n_hinges],
+            drive_impulse: vec![0.0; n_hinges],
             block_tile,
             penalty: PENALTY_PER_MASS * mean_mass,
             mass,
@@ -226,7 +284,7 @@ impl Projector {
 
     /// Reads the blocks' poses and factorises this configuration's matrix. `false` if it is not
     /// numerically positive definite (never expected: `M` alone is).
-    fn factorise(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> bool {
+    fn factorise(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle], drives: bool) -> bool {
         for (k, &tile) in self.block_tile.iter().enumerate() {
             let rb = &bodies[tile_body[tile]];
             self.com[k] = from_glam(rb.center_of_mass());
@@ -258,6 +316,25 @@ impl Projector {
                     // c = p_a - p_b: the cross term carries a minus sign.
                     let (hi_b, lo_b, jh, jl) = if a > b { (a, b, ja, jb) } else { (b, a, jb, ja) };
                     self.add_block(hi_b, lo_b, h.off_rank, &(-(jh.transpose() * jl) * pen));
+                }
+            }
+        }
+        if drives {
+            for hi in 0..self.hinges.len() {
+                let w = self.drive_weight[hi];
+                if w == 0.0 {
+                    continue;
+                }
+                let h = self.hinges[hi];
+                let u = self.hinge_axis(&h, bodies, tile_body);
+                let mut uu = Matrix6::zeros();
+                uu.fixed_view_mut::<3, 3>(3, 3)
+                    .copy_from(&(u * u.transpose() * w));
+                for b in h.blocks.iter().flatten() {
+                    self.add_block(*b, *b, None, &uu);
+                }
+                if let [Some(a), Some(b)] = h.blocks {
+                    self.add_block(a.max(b), a.min(b), h.off_rank, &-uu);
                 }
             }
         }
@@ -317,6 +394,63 @@ impl Projector {
         worst
     }
 
+    /// Hinge `h`'s axis in the world, as tile 0 carries it.
+    fn hinge_axis(&self, h: &Hinge, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> Vector3<f64> {
+        from_glam(bodies[tile_body[h.tiles[0]]].rotation() * to_glam(&h.axis))
+    }
+
+    /// Sets hinge `h`'s drive (the simulation's hinge index).
+    pub(super) fn set_drive(&mut self, h: usize, drive: HingeDrive) {
+        self.drives[h] = drive;
+    }
+
+    /// This substep's drive coefficients at the hinge angles `angle_of(h)` (the simulation's hinge `h`, rad).
+    fn linearise_drives(
+        &mut self,
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        angle_of: impl Fn(usize) -> f64,
+        dt: f64,
+    ) {
+        for hi in 0..self.hinges.len() {
+            let h = self.hinges[hi];
+            let drive = self.drives[h.index];
+            if drive == HingeDrive::default() {
+                self.drive_weight[hi] = 0.0;
+                self.drive_impulse[hi] = 0.0;
+                continue;
+            }
+            let u = self.hinge_axis(&h, bodies, tile_body);
+            let w = h.tiles.map(|t| from_glam(bodies[tile_body[t]].angvel()));
+            let omega = (w[1] - w[0]).dot(&u);
+            let (k, c, torque) = drive.linearise(angle_of(h.index));
+            // Implicit Euler: the torque at the end of the step, theta + dt omega' and omega'.
+            let weight = dt * dt * k + dt * c;
+            self.drive_weight[hi] = weight;
+            self.drive_impulse[hi] = dt * torque - weight * omega;
+        }
+    }
+
+    /// Adds each hinge's drive impulse to `rhs`: `+u` on tile 1's rotation, `-u` on tile 0's.
+    fn add_drive_rhs(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) {
+        for hi in 0..self.hinges.len() {
+            let impulse = self.drive_impulse[hi];
+            if impulse == 0.0 {
+                continue;
+            }
+            let h = self.hinges[hi];
+            let u = self.hinge_axis(&h, bodies, tile_body);
+            for (s, block) in h.blocks.iter().enumerate() {
+                if let Some(b) = block {
+                    let sign = if s == 0 { -1.0 } else { 1.0 };
+                    for r in 0..3 {
+                        self.rhs[6 * b + 3 + r] += sign * impulse * u[r];
+                    }
+                }
+            }
+        }
+    }
+
     fn solve(&mut self) {
         let n = self.rhs.len();
         LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
@@ -327,17 +461,41 @@ impl Projector {
         );
     }
 
-    /// Removes the tiles' velocities that would open a hinge, then moves them back onto the hinge
-    /// constraints: one Newton step, and more from fresh factorisations while a gap over
+    /// The velocity update of the substep `dt` (s) that rapier has just integrated: gravity and the hinge
+    /// drives (implicitly, at the hinge angles `angle_of(h)`, rad) in one solve with the removal of the
+    /// velocities that would open a hinge; then the tiles are moved back onto the hinge constraints.
+    /// rapier steps without gravity, so that its position update and this velocity update form one
+    /// symplectic Euler step (`x += dt v` at the old velocity, then `v += dt a` at the new position). A
+    /// sheet at rest then stays at rest where the springs balance gravity; with gravity and the drives
+    /// applied before the projection instead, the velocity they leave at equilibrium biased the implicit
+    /// damping, and a 3 cm tile on a 0.01 N m/rad spring hung 4.8 deg instead of 2.2 at 2 substeps.
+    ///
+    /// The position step is one Newton step, and more from fresh factorisations while a gap over
     /// [`GAP_TOLERANCE_M`] is left. The matrix is rebuilt at every call: reusing it over a frame diverged
     /// at once, since at this penalty a slightly stale `J` no longer matches the residuals.
     /// `false` if the matrix is not numerically positive definite (a pose went NaN or blew up).
-    pub(super) fn project(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> bool {
-        if !self.factorise(bodies, tile_body) {
+    pub(super) fn project(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        angle_of: impl Fn(usize) -> f64,
+        dt: f64,
+    ) -> bool {
+        self.linearise_drives(bodies, tile_body, angle_of, dt);
+        if !self.factorise(bodies, tile_body, true) {
             return false;
         }
-        for _ in 0..VELOCITY_ITERATIONS {
+        for i in 0..VELOCITY_ITERATIONS {
             self.fill_rhs(bodies, tile_body, true);
+            // Gravity and the drives' impulses once; the second solve only removes what the first left open.
+            if i == 0 {
+                self.add_drive_rhs(bodies, tile_body);
+                for k in 0..self.block_tile.len() {
+                    for r in 0..3 {
+                        self.rhs[6 * k + r] += dt * self.mass[k] * self.gravity[r];
+                    }
+                }
+            }
             self.solve();
             for (k, &tile) in self.block_tile.iter().enumerate() {
                 let d = &self.rhs[6 * k..6 * k + 6];
@@ -350,9 +508,10 @@ impl Projector {
         }
         let mut gap = self.close_gaps(bodies, tile_body);
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
-        // the matrix is rebuilt where the tiles now are, and stepped again.
+        // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same
+        // factorisation, a chord method, stalled at once.)
         for _ in 0..EXTRA_STEPS {
-            if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body) {
+            if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body, false) {
                 break;
             }
             gap = self.close_gaps(bodies, tile_body);

@@ -301,12 +301,3 @@ fn projected_joints_close_what_impulse_joints_open() {
     );
     assert_eq!(run(JointMode::Projected).1, angles, "same inputs, same outputs");
 }
-
-#[test]
-fn crossing_crease_lines_tell_a_grid_from_a_miura() {
-    // sheet16's square grid has two straight lines through each inner vertex; a Miura has one (and a
-    // zigzag); a tetrahedron net none.
-    assert!(super::crossing_crease_lines(&bundled("sheet16")));
-    assert!(!super::crossing_crease_lines(&bundled("miura_8x8")));
-    assert!(!super::crossing_crease_lines(&bundled("tetra4")));
-}

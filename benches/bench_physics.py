@@ -6,12 +6,15 @@ mujoco`` (the ``bench`` extra). The MuJoCo side, its scenario and its equal-drif
 
 For each model (sheet16, dual_tetra, miura_16x16, miura_32x32) and with tile contacts on and off:
 
-- ours: ``origami.Simulation`` at its defaults (8 substeps, 8 solver iterations, the joint formulation that
-  ``joint_mode="auto"`` picks), started flat, every hinge spring set to 0.01 N m/rad toward the peer's
-  consistent folded state q* for the first half of the run and toward flat for the second half (as
+- ours: ``origami.Simulation`` with the joint formulation ``--joint-mode`` names (default ``auto``) at that
+  formulation's default steps (8 substeps x 8 solver iterations, 2 x 2 for projected joints) or
+  ``--steps S I``, started flat, every hinge spring set to 0.01 N m/rad toward the peer's consistent folded
+  state q* for the first half of the run and toward flat for the second half (as
   ``mujoco_peer.run_fold_release``). Only ``step`` is timed. Loop drift is the worst over frames of
   ``closure_errors`` (the gap between a loop hinge's end points as its two tiles place them, the same
   measure as the peer's connect anchors); ``project_loops`` is off, so nothing hides the solver's error.
+  The fold error is the largest hinge's distance from q* at the release: a setting that is fast but does
+  not fold the sheet shows there.
 - MuJoCo at its default build (8 substeps), and at the cheapest setting whose drift is no larger than ours
   (``equal_drift``), which is the comparison the issue asks for. When MuJoCo cannot reach our drift on the
   ladder, the row says so.
@@ -43,16 +46,32 @@ STIFFNESS = 0.01
 
 
 def ours(
-    pattern: origami.Pattern, q_star: np.ndarray, *, duration_s: float, contacts: bool
+    pattern: origami.Pattern,
+    q_star: np.ndarray,
+    *,
+    duration_s: float,
+    contacts: bool,
+    joint_mode: str = "auto",
+    steps: tuple[int, int] | None = None,
 ) -> dict[str, Any]:
-    """Our fold-and-release run; returns rtf, ms_per_frame, drift_mm_max, joint_mode, error (or None)."""
+    """Our fold-and-release run; returns rtf, ms_per_frame, drift_mm_max, fold_error_deg, joint_mode,
+    error (or None)."""
     h = pattern.n_hinges
-    sim = origami.Simulation(pattern, initial_angles=np.zeros(h), tile_contacts=contacts)
+    substeps, iterations = steps if steps else (None, None)
+    sim = origami.Simulation(
+        pattern,
+        initial_angles=np.zeros(h),
+        tile_contacts=contacts,
+        joint_mode=joint_mode,
+        substeps=substeps,
+        solver_iterations=iterations,
+    )
     sim.set_hinge_springs(stiffness=np.full(h, STIFFNESS), rest=q_star)
     frames = round(duration_s * 30)
-    wall, drift, error = 0.0, 0.0, None
+    wall, drift, error, fold = 0.0, 0.0, None, float("nan")
     for i in range(frames):
         if i == frames // 2:
+            fold = float(np.degrees(np.abs(sim.hinge_angles() - q_star).max()))
             sim.set_hinge_springs(rest=np.zeros(h))
         t0 = time.perf_counter()
         try:
@@ -70,12 +89,13 @@ def ours(
         "rtf": sim_s / wall if wall else float("nan"),
         "ms_per_frame": wall / max(done, 1) * 1e3,
         "drift_mm_max": drift * 1e3,
+        "fold_error_deg": fold,
         "joint_mode": sim.joint_mode if error is None else "?",
         "error": error,
     }
 
 
-def best_rung(models: list[str]) -> None:
+def best_rung(models: list[str], joint_mode: str, steps: tuple[int, int] | None) -> None:
     """Ours against MuJoCo's most accurate ladder rung only (the top of `LADDER_SUBSTEPS` with the last of
     `LADDER_VARIANTS`): for sheets where the ladder cannot reach our drift and climbing it all takes long."""
     n_sub = mujoco_peer.LADDER_SUBSTEPS[-1]
@@ -85,7 +105,14 @@ def best_rung(models: list[str]) -> None:
     for name in models:
         pattern, q_star = mujoco_peer.fold_targets(name)
         for contacts in (True, False):
-            mine = ours(pattern, q_star, duration_s=DURATION_S[name], contacts=contacts)
+            mine = ours(
+                pattern,
+                q_star,
+                duration_s=DURATION_S[name],
+                contacts=contacts,
+                joint_mode=joint_mode,
+                steps=steps,
+            )
             mj = mujoco_peer.run_fold_release(
                 pattern,
                 q_star,
@@ -97,7 +124,9 @@ def best_rung(models: list[str]) -> None:
             )
             print(
                 f"{name:12s} {'on' if contacts else 'off':8s} | ours {mine['rtf']:.3g}x, "
-                f"{mine['drift_mm_max']:.4f} mm ({mine['joint_mode']}) | MuJoCo {mj['rtf']:.3g}x, "
+                f"{mine['drift_mm_max']:.4f} mm, fold {mine['fold_error_deg']:.1f} deg "
+                f"({mine['joint_mode']}) | "
+                f"MuJoCo {mj['rtf']:.3g}x, "
                 f"{mj['drift_mm_max']:.3f} mm{' (unstable)' if mj.get('unstable') else ''} | "
                 f"{mine['rtf'] / mj['rtf']:.1f}x",
                 flush=True,
@@ -111,15 +140,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--best-rung", action="store_true", help="time MuJoCo at its most accurate ladder rung only"
     )
+    parser.add_argument(
+        "--joint-mode", default="auto", help="our joint formulation (auto, multibody, impulse, projected)"
+    )
+    parser.add_argument(
+        "--steps", nargs=2, type=int, metavar=("SUBSTEPS", "ITERATIONS"), help="our steps per frame"
+    )
     args = parser.parse_args(argv)
+    steps = tuple(args.steps) if args.steps else None
     if args.best_rung:
         print(f"{mujoco_peer.machine()}")
-        best_rung(args.models)
+        best_rung(args.models, args.joint_mode, steps)
         return 0
     rows = []
     print(f"{mujoco_peer.machine()}")
     header = (
-        f"{'model':12s} {'contacts':8s} | {'ours RTF':>9s} {'drift mm':>9s} {'mode':9s} | "
+        f"{'model':12s} {'contacts':8s} | {'ours RTF':>9s} {'drift mm':>9s} {'fold deg':>8s} {'mode':9s} | "
         f"{'MJ default RTF':>14s} {'drift mm':>9s} | {'MJ equal-drift RTF':>18s} {'setting':>22s} | ratio"
     )
     print(header)
@@ -127,7 +163,14 @@ def main(argv: list[str] | None = None) -> int:
         pattern, q_star = mujoco_peer.fold_targets(name)
         duration = DURATION_S[name]
         for contacts in (True, False):
-            mine = ours(pattern, q_star, duration_s=duration, contacts=contacts)
+            mine = ours(
+                pattern,
+                q_star,
+                duration_s=duration,
+                contacts=contacts,
+                joint_mode=args.joint_mode,
+                steps=steps,
+            )
             mj = mujoco_peer.run_fold_release(pattern, q_star, duration_s=duration, contacts=contacts)
             target = max(mine["drift_mm_max"], 0.01)
             eq = mujoco_peer.equal_drift(pattern, q_star, target, duration_s=duration, contacts=contacts)
@@ -141,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
             mj_flag = " (unstable)" if mj.get("unstable") else ""
             print(
                 f"{name:12s} {'on' if contacts else 'off':8s} | "
-                f"{mine['rtf']:9.2f} {mine['drift_mm_max']:9.3f} "
+                f"{mine['rtf']:9.2f} {mine['drift_mm_max']:9.3f} {mine['fold_error_deg']:8.1f} "
                 f"{mine['joint_mode']:9s} | {mj['rtf']:14.2f} {mj['drift_mm_max']:9.2f}{mj_flag} | "
                 f"{(best['rtf'] if best else float('nan')):18.3f} {setting[:22]:>22s} | {ratio:.1f}x",
                 flush=True,

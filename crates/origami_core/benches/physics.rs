@@ -7,12 +7,12 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use origami_core::pattern::{ParseOptions, Pattern};
-use origami_core::physics::{Settings, Simulation};
+use origami_core::physics::{JointMode, Settings, Simulation};
 
 mod common;
 use common::{bundled, miura_fold};
 
-fn world(pattern: &Pattern, steps: Option<(usize, usize)>) -> Simulation {
+fn world(pattern: &Pattern, steps: Option<(usize, usize)>, joint_mode: JointMode) -> Simulation {
     let h = pattern.n_hinges();
     // A folded start, released: every hinge at 30 deg, alternating in sign, springing back to flat.
     let start: Vec<f64> = (0..h).map(|i| if i % 2 == 0 { 0.5 } else { -0.5 }).collect();
@@ -22,6 +22,7 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>) -> Simulation {
         initial_angles: Some(start),
         substeps,
         solver_iterations,
+        joint_mode,
         ..defaults
     };
     let mut sim = Simulation::new(pattern, settings).expect("pattern builds");
@@ -32,25 +33,40 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>) -> Simulation {
 
 fn frame(c: &mut Criterion) {
     let opts = ParseOptions::default();
-    // The Miura sheets get projected joints (`auto` above 128 tiles), also at 2 substeps x 2 iterations.
+    // The Miura sheets get projected joints (`auto` above 128 tiles), also at 2 substeps x 2 iterations
+    // (projected joints' default steps in Python); sheet16 and dual_tetra the multibody, and also projected
+    // joints at 2 x 2.
+    let (auto, projected) = (JointMode::Auto, JointMode::Projected);
     let models = [
-        ("sheet16", bundled("sheet16"), None),
-        ("dual_tetra", bundled("dual_tetra"), None),
-        ("miura_16x16", miura_fold(16, 16), None),
-        ("miura_32x32", miura_fold(32, 32), None),
-        ("miura_16x16_2x2", miura_fold(16, 16), Some((2, 2))),
-        ("miura_32x32_2x2", miura_fold(32, 32), Some((2, 2))),
+        ("sheet16", bundled("sheet16"), None, auto),
+        ("dual_tetra", bundled("dual_tetra"), None, auto),
+        ("miura_16x16", miura_fold(16, 16), None, auto),
+        ("miura_32x32", miura_fold(32, 32), None, auto),
+        ("miura_16x16_2x2", miura_fold(16, 16), Some((2, 2)), auto),
+        ("miura_32x32_2x2", miura_fold(32, 32), Some((2, 2)), auto),
+        (
+            "sheet16_projected_2x2",
+            bundled("sheet16"),
+            Some((2, 2)),
+            projected,
+        ),
+        (
+            "dual_tetra_projected_2x2",
+            bundled("dual_tetra"),
+            Some((2, 2)),
+            projected,
+        ),
     ];
     let mut group = c.benchmark_group("physics_frame");
     group.sample_size(10);
-    for (name, text, steps) in models {
+    for (name, text, steps, mode) in models {
         let pattern = Pattern::from_fold_str(&text, &opts).expect("valid pattern");
-        let mut sim = world(&pattern, steps);
+        let mut sim = world(&pattern, steps, mode);
         group.bench_function(name, |b| {
             b.iter(|| {
                 // A world that diverged is rebuilt, so the bench measures stepping, not error paths.
                 if sim.step(1).is_err() {
-                    sim = world(&pattern, steps);
+                    sim = world(&pattern, steps, mode);
                 }
                 black_box(sim.time_s())
             })

@@ -42,9 +42,10 @@ const BACKTRACKS: usize = 4;
 /// factorisation: a fifth of the 0.1 mm. Each halving of it costs about a tenth more time on the
 /// 32 x 32 Miura sheet (10 um: 0.7-0.9x real time; 20 um: 1.1x; 50 um: 1.1-1.2x).
 const GAP_TOLERANCE_M: f64 = 2.0e-5;
-/// Near flat, where the linearisation converges only linearly, the first frames of a fold from flat
-/// took up to 12 of them.
-const EXTRA_STEPS: usize = 20;
+/// What is left after them carries over to the next substep. Near flat, where the linearisation
+/// converges only linearly, up to 20 closed the first frames of a fold from flat faster, but cost 1.5x on
+/// an unclosable start (the 16 x 16 Miura at 8 x 8 from +-0.5 rad: 91 ms a frame against 60 at 3).
+const EXTRA_STEPS: usize = 3;
 
 /// What turns a hinge, applied inside the velocity solve: a passive spring `-k (theta - rest) - c omega`
 /// and an actuator's position motor of the same form, its torque clamped to `max_torque`. Solved

@@ -21,7 +21,7 @@ use crate::utils::{f64_array, values, without_gil};
 /// sparse direct solve applies gravity and the hinge springs and motors, removes the velocity that would
 /// open a hinge, and moves the tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
 /// loops within about 0.02 mm where plain impulse joints (``"impulse"``) open by millimetres, and runs
-/// sheet16 at about 170x real time (see ``docs/physics.md``). Hinged tile pairs
+/// sheet16 at 150-290x real time (see ``docs/physics.md``). Hinged tile pairs
 /// never collide; every other pair does (``tile_contacts``). By default the root tile is anchored where
 /// the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there is no ground, and every hinge starts at
 /// the pattern's ``edges_foldAngle``.

@@ -116,10 +116,10 @@ pub enum JointMode {
     Multibody,
     /// Every hinge is an impulse joint (maximal coordinates; the cost grows linearly with the tiles).
     Impulse,
-    /// Every hinge is an impulse joint that locks nothing (only its spring, motor and limit act), and after
-    /// every substep a sparse direct solve removes the velocity that would open a hinge and moves the
-    /// tiles back onto all hinge constraints. For large sheets (see `docs/physics.md` for where it holds
-    /// and where it does not).
+    /// Every hinge is a velocity-only impulse joint, and after every substep one sparse direct solve
+    /// applies gravity and the hinge drives, removes the velocity that would open a hinge, and moves the
+    /// tiles back onto all hinge constraints. For large sheets, and fast on small ones (see
+    /// `docs/physics.md` for where it holds and where it does not).
     Projected,
     /// [`JointMode::Multibody`] up to [`AUTO_MULTIBODY_MAX_TILES`] tiles, [`JointMode::Projected`] above.
     Auto,

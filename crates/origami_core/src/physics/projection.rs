@@ -2,20 +2,23 @@
 //!
 //! rapier solves impulse joints by projected Gauss-Seidel, which converges slowly where a few hinges carry
 //! a large hanging sheet: its loops open by millimetres, and its multibody is far too slow at that size.
-//! In this mode rapier's hinge joints lock nothing (they keep only their spring, motor and limit rows, and
-//! keep hinged tiles from colliding); after every substep this module removes the tiles' velocities that
-//! would open a hinge, then moves the tiles back onto all hinge constraints, with one sparse Cholesky
-//! factorisation (faer) per substep of the tiles' mass-weighted normal equations
+//! In this mode rapier steps without gravity, and its hinge joints are velocity-only rows with no motor
+//! (they couple the tiles a contact pushes, keep their limit rows, and keep hinged tiles from colliding).
+//! After every rapier substep this module makes the velocity update, then moves the tiles back onto all
+//! hinge constraints, with one sparse Cholesky factorisation (faer) per substep of the tiles'
+//! mass-weighted normal equations
 //!
-//! `(M + J^T J / mu) dx = -J^T e / mu`,
+//! `(M + J^T J / mu + W) dx = b`,
 //!
 //! the smallest mass-weighted change `dx` (6 per dynamic tile: centre-of-mass shift and rotation vector)
-//! that closes the residual `e` (relative velocities, then gaps) as `mu -> 0`. The small `mu` also makes
-//! the loops' redundant constraints harmless: `J^T` discards the part of `e` no motion can close. The
-//! velocity step can only lower the kinetic energy. Each hinge holds its two axis end points together
-//! (six rows, five independent). The matrix couples only tiles that share a hinge, so it is as sparse as
-//! the tile graph; its pattern is fixed, so the fill-reducing ordering (AMD) and the symbolic
-//! factorisation are done once, at build. Numbers and limits: `docs/physics.md`, "Projected joints".
+//! that closes the residual `e` in `b = -J^T e / mu` (relative velocities, then gaps) as `mu -> 0`. In the
+//! velocity update `b` also holds gravity's and the hinge drives' impulses and `W` the drives' implicit
+//! stiffness and damping ([`HingeDrive`]), so that rapier's `x += dt v` and this `v += dt a` are one
+//! symplectic Euler step. The small `mu` also makes the loops' redundant constraints harmless: `J^T`
+//! discards the part of `e` no motion can close. Each hinge holds its two axis end points together (six
+//! rows, five independent). The matrix couples only tiles that share a hinge, so it is as sparse as the
+//! tile graph; its pattern is fixed, so the fill-reducing ordering (AMD) and the symbolic factorisation
+//! are done once, at build. Numbers and limits: `docs/physics.md`, "Projected joints".
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{

@@ -301,3 +301,41 @@ fn projected_joints_close_what_impulse_joints_open() {
     );
     assert_eq!(run(JointMode::Projected).1, angles, "same inputs, same outputs");
 }
+
+#[test]
+fn projected_springs_hold_gravity_as_the_multibody_does_at_any_step() {
+    // A 3 cm tile hangs from an anchored one on a 0.01 N m/rad spring. The projection applies the spring
+    // and gravity in its implicit solve, so the sag does not depend on the step (with rapier's joint
+    // motor carrying the spring it hung 4.8 deg at 2 substeps, against the multibody's 2.2).
+    let fold = r#"{"file_spec": 1.1,
+        "vertices_coords": [[0, 0], [0.03, 0], [0.06, 0], [0.06, 0.03], [0.03, 0.03], [0, 0.03]],
+        "edges_vertices": [[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [5, 0], [1, 4]],
+        "edges_assignment": ["B", "B", "B", "B", "B", "B", "V"],
+        "faces_vertices": [[0, 1, 4, 5], [1, 2, 3, 4]]}"#;
+    let pat = crate::pattern::Pattern::from_fold_str(fold, &Default::default()).unwrap();
+    let settle = |mode: JointMode, steps: usize| {
+        let mut sim = Simulation::new(
+            &pat,
+            Settings {
+                joint_mode: mode,
+                substeps: steps,
+                solver_iterations: steps,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        sim.set_hinge_springs(&[0.01], &[0.0]).unwrap();
+        sim.step(90).unwrap();
+        assert!(sim.hinge_velocities()[0].abs() < 1e-3, "{mode:?} at rest");
+        sim.hinge_angles()[0]
+    };
+    let reference = settle(JointMode::Multibody, 8);
+    assert!(reference < -1.0_f64.to_radians(), "the tile sags: {reference}");
+    for steps in [1, 2, 8] {
+        let sag = settle(JointMode::Projected, steps);
+        assert!(
+            (sag - reference).abs() < 0.01_f64.to_radians(),
+            "{steps} steps: {sag} against {reference}"
+        );
+    }
+}

@@ -167,15 +167,42 @@ def test_public_names() -> None:
     assert gen.BUNDLED["miura_8x8"]() == gen.miura_ori(8, 8)
 
 
+def _same_json(a: Any, b: Any, where: str = "") -> str | None:
+    """Where two parsed JSON values differ (None if they do not), floats to 1e-12 relative: numpy's SIMD
+    trigonometry differs in the last bit between CPUs, so a file generated on one machine and regenerated
+    on another may differ there and nowhere else."""
+    if isinstance(a, float) or isinstance(b, float):
+        ok = isinstance(a, (int, float)) and isinstance(b, (int, float))
+        return None if ok and math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15) else f"{where}: {a!r} != {b!r}"
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return f"{where}: keys {sorted(a.keys() ^ b.keys())} differ"
+        return next((d for k in a if (d := _same_json(a[k], b[k], f"{where}.{k}"))), None)
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{where}: length {len(a)} != {len(b)}"
+        pairs = enumerate(zip(a, b, strict=True))
+        return next((d for i, (x, y) in pairs if (d := _same_json(x, y, f"{where}[{i}]"))), None)
+    return None if a == b else f"{where}: {a!r} != {b!r}"
+
+
+def test_same_json_sees_a_real_change_but_not_the_last_bit() -> None:
+    assert _same_json({"x": [32.20422750397001]}, {"x": [32.20422750397]}) is None
+    assert _same_json({"x": [1.0, 2.0]}, {"x": [1.0, 2.001]}) == ".x[1]: 2.0 != 2.001"
+    assert _same_json({"x": 1}, {"y": 1}) == ": keys ['x', 'y'] differ"
+    assert _same_json({"x": "a"}, {"x": "b"}) == ".x: 'a' != 'b'"
+
+
 def test_bundled_files_match_generator(tmp_path: pathlib.Path) -> None:
     written = gen.write_bundled(tmp_path / "new")
     assert [p.name for p in written] == [f"{name}.fold" for name in gen.BUNDLED]
     assert sorted(p.name for p in PATTERNS_DIR.glob("*.fold")) == sorted(p.name for p in written)
     for path in written:
         shipped = PATTERNS_DIR / path.name
-        assert json.loads(shipped.read_text(encoding="utf-8")) == json.loads(
-            path.read_text(encoding="utf-8")
-        ), f"{shipped} is stale: run `python -m origami.generate bundled`"
+        diff = _same_json(
+            json.loads(shipped.read_text(encoding="utf-8")), json.loads(path.read_text(encoding="utf-8"))
+        )
+        assert diff is None, f"{shipped} is stale ({diff}): run `python -m origami.generate bundled`"
 
 
 def test_written_files_are_deterministic_json_with_trailing_newline(tmp_path: pathlib.Path) -> None:

@@ -33,7 +33,9 @@ def sheet(name: str) -> tuple[origami.Pattern, np.ndarray]:
     return pat, pat.hinge_fold_angles
 
 
-def run(name: str, seconds: float = 60.0, stiffness: float = 0.01, substeps: int = 8) -> dict[str, float]:
+def run(
+    name: str, seconds: float = 60.0, stiffness: float = 0.01, substeps: int | None = None
+) -> dict[str, float]:
     """Fold toward q* for half the run, then release; the worst closure gap (m) and angle (rad)."""
     pat, q = sheet(name)
     h = pat.n_hinges

@@ -19,8 +19,8 @@ def run(minutes: float = 10.0, seed: int = 1, solver_iterations: int = 12) -> di
     and summary figures."""
     rng = np.random.default_rng(seed)
     pat = origami.load_pattern("sheet16")
-    # 12 solver iterations, not the default 8: at 8, one hard poke of this run (t = 502 s, a corner tile
-    # struck from below next to its hinge) blows the multibody up; at 12 the worst loop opening is 0.7 mm.
+    # 12 solver iterations, not sheet16's default 2: at 2 a hard poke opens a loop by up to 25 mm for a
+    # moment (docs/physics.md); at 12, 0.18-0.6 mm over six seeds.
     sim = origami.Simulation(pat, solver_iterations=solver_iterations)
     lo, hi = pat.vertices.min(axis=0), pat.vertices.max(axis=0)
     f = sim.add_fingertip([0.02, 0.02, 0.05], 0.004)

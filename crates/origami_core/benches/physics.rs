@@ -34,11 +34,13 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>, joint_mode: JointMode
 fn frame(c: &mut Criterion) {
     let opts = ParseOptions::default();
     // The Miura sheets get projected joints (`auto` above 128 tiles), also at 2 substeps x 2 iterations
-    // (projected joints' default steps in Python); sheet16 and dual_tetra the multibody, and also projected
-    // joints at 2 x 2.
+    // (projected joints' default steps in Python); sheet16 and dual_tetra the multibody (sheet16 also at its
+    // default 2 x 2), and also projected joints at 2 x 2.
     let (auto, projected) = (JointMode::Auto, JointMode::Projected);
     let models = [
         ("sheet16", bundled("sheet16"), None, auto),
+        // What Python's defaults give sheet16: a multibody with loops steps 2 x 2.
+        ("sheet16_2x2", bundled("sheet16"), Some((2, 2)), auto),
         ("dual_tetra", bundled("dual_tetra"), None, auto),
         ("miura_16x16", miura_fold(16, 16), None, auto),
         ("miura_32x32", miura_fold(32, 32), None, auto),

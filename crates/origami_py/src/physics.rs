@@ -16,7 +16,9 @@ use crate::utils::{f64_array, values, without_gil};
 /// Kapton springs, actuators, air drag, collisions and virtual fingertips, stepped in 1/30 s frames.
 ///
 /// Each tile is a dynamic body whose collider is its polygon extruded by its thickness. The BFS tree of
-/// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge an impulse joint; with
+/// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge a velocity-only impulse
+/// joint, whose gaps a projection in joint coordinates closes after every substep (sheet16's loops within
+/// 0.002 mm at 2 substeps, about 100x real time). With
 /// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep one
 /// sparse direct solve applies gravity and the hinge springs and motors, removes the velocity that would
 /// open a hinge, and moves the tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
@@ -30,8 +32,8 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// - ``root`` (0), ``anchors`` (``[root]``): the tree root and the tiles welded to the world;
 /// - ``gravity`` ((3,) m/s^2, default ``(0, 0, -9.81)``), ``ground_z_m`` (None: no ground plane);
-/// - ``frame_dt_s`` (1/30), ``substeps`` and ``solver_iterations`` (None: 8 and 8, or 2 and 2 with
-///   projected joints), ``joint_mode``
+/// - ``frame_dt_s`` (1/30), ``substeps`` and ``solver_iterations`` (None: 2 and 2 with projected joints
+///   or a multibody with loops, else 8 and 8; hard fingertip pokes want 12 iterations), ``joint_mode``
 ///   (``"auto"``, ``"multibody"``, ``"impulse"`` or ``"projected"``), ``contact_frequency_hz`` (120:
 ///   stiff contacts, so a fingertip pressing a thin tile does not sink into it);
 /// - ``thickness_m`` (1.5e-3) and ``density_kg_m3`` (1900) where the pattern gives no thickness or mass;
@@ -161,7 +163,7 @@ impl Simulation {
                 "joint_mode must be 'auto', 'multibody', 'impulse' or 'projected', got {joint_mode:?}"
             ))
         })?;
-        let steps = joint_mode.resolve(&pattern.inner).default_steps();
+        let steps = joint_mode.resolve(&pattern.inner).default_steps(&pattern.inner);
         let (substeps, solver_iterations) =
             (substeps.unwrap_or(steps.0), solver_iterations.unwrap_or(steps.1));
         let settings = Settings {

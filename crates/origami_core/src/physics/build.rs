@@ -6,6 +6,7 @@ use rapier3d_f64::prelude::*;
 
 use super::collider;
 use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
+use super::loop_closure::{LoopClosure, LoopHinge};
 use super::projection;
 use super::{
     pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings, Simulation,
@@ -258,6 +259,13 @@ fn components(n_tiles: usize, pattern: &Pattern) -> Vec<usize> {
     (0..n_tiles).map(|t| find(&mut parent, t)).collect()
 }
 
+/// Whether some hinge of `pattern` closes a loop (more hinges than a spanning forest has).
+pub(super) fn has_loops(pattern: &Pattern) -> bool {
+    let component = components(pattern.n_tiles(), pattern);
+    let roots = (0..pattern.n_tiles()).filter(|&t| component[t] == t).count();
+    pattern.n_hinges() + roots > pattern.n_tiles()
+}
+
 pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation, PhysicsError> {
     let n_tiles = pattern.n_tiles();
     let n_hinges = pattern.n_hinges();
@@ -416,13 +424,15 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 .set_motor_model(MotorModel::ForceBased)
                 .set_motor_position(rest, stiffness, damping)
                 .set_motor_max_force(f64::MAX);
-            if joint_mode == JointMode::Projected {
-                // The projection holds the hinge and applies its drives (the motor is removed by
-                // `apply_drive`). rapier keeps the hinge rows, velocity-only (no position correction at a
-                // natural frequency of 0), so that a contact's impulse moves the tiles hinged to the one
-                // it pushes, not that light tile alone: without them, a fingertip lifting a 144-tile
-                // sheet's corner opened its hinges by 5.4 mm. With rapier's default stiff correction the
-                // rows fought the projection, and a 256-tile sheet's loops opened by 24 mm.
+            if joint_mode != JointMode::Impulse {
+                // The projection (projected mode; it also applies the drives, and `apply_drive` removes
+                // the motor) or the loop closure (a multibody's loop hinges) holds the hinge. rapier keeps
+                // the hinge rows, velocity-only (no position correction at a natural frequency of 0), so
+                // that a contact's impulse moves the tiles hinged to the one it pushes, not that light
+                // tile alone: without them, a fingertip lifting a 144-tile sheet's corner opened its
+                // hinges by 5.4 mm, and one folding sheet16's corner slipped through it. With rapier's
+                // default stiff correction the rows fought the projection (a 256-tile sheet's loops
+                // opened by 24 mm), and on a multibody did not converge in few iterations (`loop_closure`).
                 joint.data.softness = SpringCoefficients::new(0.0, 1.0);
             }
             JointRef::Impulse(impulse_joints.insert(tile_body[near], tile_body[far], joint, true))
@@ -575,6 +585,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         kin,
         projection: (0.0, 0.0),
         projector: None,
+        loop_closure: None,
         settings,
     };
     if joint_mode == JointMode::Projected {
@@ -605,6 +616,25 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             Vec3::from(sim.settings.gravity),
         )
         .map_err(|reason| bad("joint_mode", "projected", reason))?;
+    }
+    if joint_mode == JointMode::Multibody && !sim.loop_hinges.is_empty() {
+        let hinges = sim
+            .loop_hinges
+            .iter()
+            .map(|&h| {
+                let j = &sim.hinges[h];
+                LoopHinge {
+                    bodies: j.tiles.map(|t| sim.tile_body[t]),
+                    points: [
+                        [j.point_in_parent, j.point_in_child],
+                        [j.far_in_parent, j.far_in_child],
+                    ],
+                }
+            })
+            .collect();
+        sim.loop_closure = Some(
+            LoopClosure::new(hinges, &sim.multibody_joints).map_err(|r| bad("joint_mode", "multibody", r))?,
+        );
     }
     for h in 0..n_hinges {
         sim.apply_drive(h);

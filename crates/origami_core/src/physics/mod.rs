@@ -23,6 +23,7 @@
 mod build;
 mod collider;
 mod fingertip;
+mod loop_closure;
 mod projection;
 #[cfg(test)]
 mod tests;
@@ -112,7 +113,8 @@ pub enum PhysicsError {
 /// How hinges become joints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointMode {
-    /// BFS-tree hinges are multibody joints (reduced coordinates, no drift); loop hinges are impulse joints.
+    /// BFS-tree hinges are multibody joints (reduced coordinates, no drift); loop hinges are velocity-only
+    /// impulse joints, and after every substep their gaps are closed in joint coordinates.
     Multibody,
     /// Every hinge is an impulse joint (maximal coordinates; the cost grows linearly with the tiles).
     Impulse,
@@ -147,12 +149,15 @@ impl JointMode {
         }
     }
 
-    /// Substeps per frame and solver iterations that suit this (resolved) formulation: 8 and 8, or 2 and 2
-    /// for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
-    /// 0.02 mm at about real time; more steps cost 4-5x for little: `docs/physics.md`).
-    pub fn default_steps(self) -> (usize, usize) {
+    /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`: 2 and
+    /// 2 for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
+    /// 0.02 mm at about real time), and for a [`JointMode::Multibody`] with loops, which its loop closure
+    /// holds (sheet16 within 0.002 mm at 100x real time); 8 and 8 otherwise (a loop-free multibody: at
+    /// 2 x 2 the dual module's closing tetrahedra catch a flap). Numbers: `docs/physics.md`.
+    pub fn default_steps(self, pattern: &Pattern) -> (usize, usize) {
         match self {
             Self::Projected => (2, 2),
+            Self::Multibody if build::has_loops(pattern) => (2, 2),
             _ => (8, 8),
         }
     }
@@ -387,6 +392,8 @@ pub struct Simulation {
     projection: (f64, f64),
     /// The direct hinge projection of [`JointMode::Projected`].
     projector: Option<projection::Projector>,
+    /// A multibody world's loop closure (none without loops).
+    loop_closure: Option<loop_closure::LoopClosure>,
 }
 
 pub(super) fn to_glam(v: &Vec3) -> Vector {
@@ -875,6 +882,17 @@ impl Simulation {
             );
             if self.projector.is_some() {
                 self.update_angles();
+            }
+            if let Some(loops) = &mut self.loop_closure {
+                if !loops.close(&mut self.multibody_joints, &mut self.bodies) {
+                    return Err(PhysicsError::Diverged {
+                        time_s: self.time_s,
+                        frame: self.frame,
+                        substep: sub,
+                        tile: 0,
+                        what: "or another made the loop closure's matrix indefinite".into(),
+                    });
+                }
             }
             let hinges = &self.hinges;
             let projected = match &mut self.projector {

@@ -339,3 +339,47 @@ fn projected_springs_hold_gravity_as_the_multibody_does_at_any_step() {
         );
     }
 }
+
+#[test]
+fn a_multibody_closes_its_loops_at_two_substeps() {
+    // sheet16 folded by its springs along two crease lines (the benchmark's fold), at 2 substeps x 2
+    // iterations: rapier's stiff loop rows alone left the loops open by 1.2 mm there.
+    let pat = bundled("sheet16");
+    let h = pat.n_hinges();
+    let mut rest = vec![0.0; h];
+    for i in [1, 5, 16, 18] {
+        rest[i] = PI / 2.0;
+    }
+    let run = || {
+        let mut sim = Simulation::new(
+            &pat,
+            Settings {
+                joint_mode: JointMode::Multibody,
+                initial_angles: Some(vec![0.0; h]),
+                substeps: 2,
+                solver_iterations: 2,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        sim.set_hinge_springs(&vec![0.01; h], &rest).unwrap();
+        let mut gap = 0.0_f64;
+        for _ in 0..60 {
+            sim.step(1).unwrap();
+            gap = sim.closure_errors().iter().fold(gap, |m, e| m.max(e.0));
+        }
+        (gap, sim.hinge_angles())
+    };
+    let (gap, angles) = run();
+    assert!(gap < 1e-5, "the loops opened by {gap} m");
+    let fold_error = angles
+        .iter()
+        .zip(&rest)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        fold_error.to_degrees() < 1.0,
+        "fold error {} deg",
+        fold_error.to_degrees()
+    );
+    assert_eq!(run().1, angles, "same inputs, same outputs");
+}

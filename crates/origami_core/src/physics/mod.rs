@@ -153,7 +153,7 @@ impl JointMode {
     /// 2 for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
     /// 0.02 mm at about real time), and for a [`JointMode::Multibody`] with loops, which its loop closure
     /// holds (sheet16 within 0.002 mm at 100x real time); 8 and 8 otherwise (a loop-free multibody: at
-    /// 2 x 2 a flap of the dual module's second tetrahedron folds 4.6 deg past its place). Numbers:
+    /// 2 x 2 a flap of the dual module ends 4.6 deg past its place, limit 2). Numbers:
     /// `docs/physics.md`.
     pub fn default_steps(self, pattern: &Pattern) -> (usize, usize) {
         match self {

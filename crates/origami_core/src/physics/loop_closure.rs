@@ -119,19 +119,24 @@ impl Group {
         let m = 5 * self.hinges.len();
         if self.g.shape() != (m, n) {
             self.g = DMatrix::zeros(m, n);
+            self.minv_gt = DMatrix::zeros(n, m);
             self.residual = DVector::zeros(m);
         }
         self.g.fill(0.0);
         let mut worst = 0.0_f64;
         for (i, (hinge, links)) in self.hinges.iter().zip(&self.links).enumerate() {
-            let world = |k: usize, s: usize| {
-                from_glam(
-                    bodies[hinge.bodies[s]]
-                        .position()
-                        .transform_point(to_glam(&hinge.points[k][s])),
-                )
-            };
-            let axis = (world(1, 0) - world(0, 0)).normalize();
+            // The two axis points as each body carries them ([point][body]), and the bodies' centres.
+            let world: [[Vector3<f64>; 2]; 2] = [0, 1].map(|k| {
+                [0, 1].map(|s| {
+                    from_glam(
+                        bodies[hinge.bodies[s]]
+                            .position()
+                            .transform_point(to_glam(&hinge.points[k][s])),
+                    )
+                })
+            });
+            let com = hinge.bodies.map(|b| from_glam(bodies[b].center_of_mass()));
+            let axis = (world[1][0] - world[0][0]).normalize();
             let [b, c] = across(&axis);
             let rows: [(usize, Vector3<f64>); 5] = [
                 (0, Vector3::x()),
@@ -141,14 +146,14 @@ impl Group {
                 (1, c),
             ];
             for (r, (k, d)) in rows.iter().enumerate() {
-                let p = world(*k, 0);
-                let gap = p - world(*k, 1);
+                let p = world[*k][0];
+                let gap = p - world[*k][1];
                 worst = worst.max(gap.norm());
                 self.residual[5 * i + r] = d.dot(&gap);
                 for s in 0..2 {
                     let Some(link) = links[s] else { continue };
                     let jac = mb.body_jacobian(link);
-                    let arm = p - from_glam(bodies[hinge.bodies[s]].center_of_mass());
+                    let arm = p - com[s];
                     let sign = if s == 0 { 1.0 } else { -1.0 };
                     // d . v(p) = d . v_com + (arm x d) . omega
                     let ad = arm.cross(d);
@@ -166,7 +171,7 @@ impl Group {
 
     /// `M^-1 G^T` from rapier's LU, and the Cholesky factor of `G M^-1 G^T + eps`.
     fn factorise(&mut self, mb: &Multibody) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
-        self.minv_gt = self.g.transpose();
+        self.g.transpose_to(&mut self.minv_gt);
         if !mb.inv_augmented_mass().solve_mut(&mut self.minv_gt) {
             return None;
         }

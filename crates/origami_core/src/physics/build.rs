@@ -590,16 +590,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     };
     if joint_mode == JointMode::Projected {
         let tiles: Vec<[usize; 2]> = sim.hinges.iter().map(|h| h.tiles).collect();
-        let points: Vec<[[Vec3; 2]; 2]> = sim
-            .hinges
-            .iter()
-            .map(|h| {
-                [
-                    [h.point_in_parent, h.point_in_child],
-                    [h.far_in_parent, h.far_in_child],
-                ]
-            })
-            .collect();
+        let points: Vec<[[Vec3; 2]; 2]> = sim.hinges.iter().map(HingeJoint::axis_points).collect();
         let extent: Vec<f64> = sim
             .tile_points
             .iter()
@@ -625,10 +616,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 let j = &sim.hinges[h];
                 LoopHinge {
                     bodies: j.tiles.map(|t| sim.tile_body[t]),
-                    points: [
-                        [j.point_in_parent, j.point_in_child],
-                        [j.far_in_parent, j.far_in_child],
-                    ],
+                    points: j.axis_points(),
                 }
             })
             .collect();

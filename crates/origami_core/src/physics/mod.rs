@@ -327,6 +327,16 @@ struct HingeJoint {
     joint: JointRef,
 }
 
+impl HingeJoint {
+    /// The hinge's two axis points, each in the parent's and the child's body frame: `[point][tile]`.
+    fn axis_points(&self) -> [[Vec3; 2]; 2] {
+        [
+            [self.point_in_parent, self.point_in_child],
+            [self.far_in_parent, self.far_in_child],
+        ]
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 enum JointRef {
     Multibody(MultibodyJointHandle),

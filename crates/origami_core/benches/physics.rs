@@ -1,7 +1,9 @@
-//! Criterion benches of the physics world: the cost of one 1/30 s frame (8 substeps, default settings,
-//! gravity on, tile contacts on) for sheet16, dual_tetra and flat Miura sheets of 16x16 and 32x32 tiles,
-//! released from a folded start against 0.01 N m/rad hinge springs. Run with `cargo bench -p origami_core
-//! --bench physics`; the real-time factor is 33.3 ms divided by the time per frame.
+//! Criterion benches of the physics world: the cost of one 1/30 s frame (default settings, gravity on, tile
+//! contacts on) for sheet16, dual_tetra and flat Miura sheets of 16x16 and 32x32 tiles, released from a
+//! folded start against 0.01 N m/rad hinge springs. A row without a suffix steps at what Python's
+//! `origami.Simulation` defaults to for that pattern ([`JointMode::default_steps`]); `_SxI` rows at S
+//! substeps x I solver iterations. Run with `cargo bench -p origami_core --bench physics`; the real-time
+//! factor is 33.3 ms divided by the time per frame.
 
 use std::hint::black_box;
 
@@ -17,7 +19,8 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>, joint_mode: JointMode
     // A folded start, released: every hinge at 30 deg, alternating in sign, springing back to flat.
     let start: Vec<f64> = (0..h).map(|i| if i % 2 == 0 { 0.5 } else { -0.5 }).collect();
     let defaults = Settings::default();
-    let (substeps, solver_iterations) = steps.unwrap_or((defaults.substeps, defaults.solver_iterations));
+    let (substeps, solver_iterations) =
+        steps.unwrap_or_else(|| joint_mode.resolve(pattern).default_steps(pattern));
     let settings = Settings {
         initial_angles: Some(start),
         substeps,
@@ -33,15 +36,15 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>, joint_mode: JointMode
 
 fn frame(c: &mut Criterion) {
     let opts = ParseOptions::default();
-    // The Miura sheets get projected joints (`auto` above 128 tiles), also at 2 substeps x 2 iterations
-    // (projected joints' default steps in Python); sheet16 and dual_tetra the multibody (sheet16 also at its
-    // default 2 x 2), and also projected joints at 2 x 2.
+    // `auto` gives sheet16 and dual_tetra the multibody (2 x 2 with loops, 2 x 8 without) and the Miura
+    // sheets projected joints (above 128 tiles, 1 x 4). The suffixed rows are earlier defaults, and
+    // projected joints on the small models.
     let (auto, projected) = (JointMode::Auto, JointMode::Projected);
     let models = [
         ("sheet16", bundled("sheet16"), None, auto),
-        // What Python's defaults give sheet16: a multibody with loops steps 2 x 2.
-        ("sheet16_2x2", bundled("sheet16"), Some((2, 2)), auto),
+        ("sheet16_8x8", bundled("sheet16"), Some((8, 8)), auto),
         ("dual_tetra", bundled("dual_tetra"), None, auto),
+        ("dual_tetra_8x8", bundled("dual_tetra"), Some((8, 8)), auto),
         ("miura_16x16", miura_fold(16, 16), None, auto),
         ("miura_32x32", miura_fold(32, 32), None, auto),
         ("miura_16x16_2x2", miura_fold(16, 16), Some((2, 2)), auto),

@@ -32,8 +32,9 @@ use crate::utils::{f64_array, values, without_gil};
 ///
 /// - ``root`` (0), ``anchors`` (``[root]``): the tree root and the tiles welded to the world;
 /// - ``gravity`` ((3,) m/s^2, default ``(0, 0, -9.81)``), ``ground_z_m`` (None: no ground plane);
-/// - ``frame_dt_s`` (1/30), ``substeps`` and ``solver_iterations`` (None: 2 and 2 with projected joints
-///   or a multibody with loops, else 8 and 8; hard fingertip pokes want 12 iterations), ``joint_mode``
+/// - ``frame_dt_s`` (1/30), ``substeps`` and ``solver_iterations`` (None: 1 and 4 with projected joints,
+///   2 and 2 for a multibody with loops, 2 and 8 for one without, 8 and 8 for impulse joints; hard
+///   fingertip pokes want 12 iterations), ``joint_mode``
 ///   (``"auto"``, ``"multibody"``, ``"impulse"`` or ``"projected"``), ``contact_frequency_hz`` (120:
 ///   stiff contacts, so a fingertip pressing a thin tile does not sink into it);
 /// - ``thickness_m`` (1.5e-3) and ``density_kg_m3`` (1900) where the pattern gives no thickness or mass;

@@ -149,16 +149,22 @@ impl JointMode {
         }
     }
 
-    /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`: 2 and
-    /// 2 for [`JointMode::Projected`], whose direct solve holds the hinges (a 1,024-tile Miura sheet within
-    /// 0.02 mm at about real time), and for a [`JointMode::Multibody`] with loops, which its loop closure
-    /// holds (sheet16 within 0.002 mm at 100x real time); 8 and 8 otherwise (a loop-free multibody: at
-    /// 2 x 2 a flap of the dual module ends 4.6 deg past its place, limit 2). Numbers:
-    /// `docs/physics.md`.
+    /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`:
+    /// - [`JointMode::Projected`]: 1 and 4. Its direct solve holds the hinges, so one rapier step a frame
+    ///   will do; at 1 x 4 rapier's own substeps are as short as at 2 x 2, and the 1,024-tile Miura sheet
+    ///   runs at about 1.4x real time within 0.02 mm (2 x 2: 0.6-1.0x). Fewer iterations damp a fold.
+    /// - A [`JointMode::Multibody`] with loops: 2 and 2, which its loop closure holds (sheet16 within
+    ///   0.002 mm at about 100x real time).
+    /// - A loop-free multibody: 2 and 8. At 2 x 2 a flap of the dual module ends 4.6 deg past its place
+    ///   (limit 2); 1 x 8 blows up on the ground.
+    /// - Impulse joints: 8 and 8.
+    ///
+    /// Numbers: `docs/physics.md`.
     pub fn default_steps(self, pattern: &Pattern) -> (usize, usize) {
         match self {
-            Self::Projected => (2, 2),
+            Self::Projected => (1, 4),
             Self::Multibody if build::has_loops(pattern) => (2, 2),
+            Self::Multibody => (2, 8),
             _ => (8, 8),
         }
     }

@@ -212,7 +212,7 @@ def test_joint_modes_agree_on_a_quiet_fold() -> None:
     pat = origami.load_pattern("tetra4")
     final = []
     for mode in ("multibody", "impulse", "projected"):
-        # The same steps for all three (projected joints would default to 2 x 2).
+        # The same steps for all three (projected joints would default to 1 x 4).
         sim = origami.Simulation(
             pat, joint_mode=mode, initial_angles=np.zeros(3), substeps=8, solver_iterations=8
         )
@@ -242,7 +242,7 @@ def test_loops_stay_closed_through_a_60_s_fold_and_release(name: str) -> None:
 
 
 def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
-    # The large-sheet case at the default settings (projected joints at 2 substeps x 2 iterations, plain
+    # The large-sheet case at the default settings (projected joints at 1 substep x 4 iterations, plain
     # impulse joints at 8 x 8): a 16 x 16 Miura sheet hangs from its anchored root tile under gravity
     # while 0.01 N m/rad springs fold it toward a 60 deg Miura state. Plain impulse joints let the hinges
     # at the anchor, which carry the whole sheet, open by millimetres.
@@ -264,6 +264,24 @@ def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
     gap, angle_deg, fold_error_deg = result["projected"]
     assert gap < 0.1e-3 and angle_deg < 0.5
     assert fold_error_deg < 2.0  # the springs really folded it in the second
+
+
+def test_auto_projects_the_joints_of_sheets_over_64_tiles() -> None:
+    # Up to 64 tiles `auto` keeps the multibody; above, its dense loop closure falls below real time, and
+    # projected joints fold a 96-tile sheet hanging from its root tile with the loops closed.
+    assert origami.Simulation(origami.load_pattern("miura_8x8")).joint_mode == "multibody"
+    flat = origami.Pattern.from_fold(miura_ori(8, 12, fold_deg=0.0))
+    target = origami.Pattern.from_fold(miura_ori(8, 12, fold_deg=60.0)).hinge_fold_angles
+    h = flat.n_hinges
+    sim = origami.Simulation(flat, initial_angles=np.zeros(h))
+    assert flat.n_tiles == 96 and sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(h, 0.01), rest=target)
+    gap = 0.0
+    for _ in range(30):
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+    assert gap < 0.1e-3
+    assert np.degrees(np.abs(sim.hinge_angles() - target).max()) < 2.0
 
 
 @pytest.mark.parametrize("sector_deg", [60.0, 89.9])

@@ -19,7 +19,7 @@ use crate::utils::{f64_array, values, without_gil};
 /// hinges is a reduced-coordinate multibody (it cannot drift) and each loop hinge a velocity-only impulse
 /// joint, whose gaps a projection in joint coordinates closes after every substep (sheet16's loops within
 /// 0.002 mm at 2 substeps, about 100x real time). With
-/// ``joint_mode="auto"`` patterns over 128 tiles use ``"projected"`` joints: after every substep one
+/// ``joint_mode="auto"`` patterns over 64 tiles use ``"projected"`` joints: after every substep one
 /// sparse direct solve applies gravity and the hinge springs and motors, removes the velocity that would
 /// open a hinge, and moves the tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
 /// loops within about 0.02 mm where plain impulse joints (``"impulse"``) open by millimetres, and runs

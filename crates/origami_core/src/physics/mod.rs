@@ -152,7 +152,7 @@ impl JointMode {
     /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`:
     /// - [`JointMode::Projected`]: 1 and 4. Its direct solve holds the hinges, so one rapier step a frame
     ///   will do; at 1 x 4 rapier's own substeps are as short as at 2 x 2, and the 1,024-tile Miura sheet
-    ///   runs at about 1.4x real time within 0.02 mm (2 x 2: 0.6-1.0x). Fewer iterations damp a fold.
+    ///   runs 1.6-2.3x faster, at about real time within 0.02 mm. Fewer iterations slow a fold.
     /// - A [`JointMode::Multibody`] with loops: 2 and 2, which its loop closure holds (sheet16 within
     ///   0.002 mm at about 100x real time).
     /// - A loop-free multibody: 2 and 8. At 2 x 2 a flap of the dual module ends 4.6 deg past its place
@@ -180,10 +180,11 @@ impl JointMode {
     }
 }
 
-/// Above this many tiles, [`JointMode::Auto`] uses projected joints (see `docs/physics.md`: below it the
-/// multibody holds the small demos' contacts at their 8 x 8 steps, where projected joints at 2 x 2 let a
-/// fingertip slip through a tile).
-pub const AUTO_MULTIBODY_MAX_TILES: usize = 128;
+/// Above this many tiles, [`JointMode::Auto`] uses projected joints. Below it the multibody holds the
+/// small demos' contacts, where projected joints let a fingertip slip through a tile; above it the
+/// multibody's dense loop closure falls below real time (Miura sheets at its defaults: 64 tiles 1.2x,
+/// 96 tiles 0.6x, 128 tiles 0.2x; projected joints 22x, 23x and 10x). Numbers: `docs/physics.md`.
+pub const AUTO_MULTIBODY_MAX_TILES: usize = 64;
 
 /// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.
 #[derive(Debug, Clone, PartialEq)]

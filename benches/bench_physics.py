@@ -7,7 +7,8 @@ mujoco`` (the ``bench`` extra). The MuJoCo side, its scenario and its equal-drif
 For each model (sheet16, dual_tetra, miura_16x16, miura_32x32) and with tile contacts on and off:
 
 - ours: ``origami.Simulation`` with the joint formulation ``--joint-mode`` names (default ``auto``) at that
-  formulation's default steps (8 substeps x 8 solver iterations, 2 x 2 for projected joints) or
+  formulation's default steps for the pattern (``JointMode::default_steps``: 1 substep x 4 solver
+  iterations for projected joints, 2 x 2 for a multibody with loops, 2 x 8 for one without) or
   ``--steps S I``, started flat, every hinge spring set to 0.01 N m/rad toward the peer's consistent folded
   state q* for the first half of the run and toward flat for the second half (as
   ``mujoco_peer.run_fold_release``). Only ``step`` is timed. Loop drift is the worst over frames of

@@ -152,7 +152,8 @@ impl JointMode {
     /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`:
     /// - [`JointMode::Projected`]: 1 and 4. Its direct solve holds the hinges, so one rapier step a frame
     ///   will do; at 1 x 4 rapier's own substeps are as short as at 2 x 2, and the 1,024-tile Miura sheet
-    ///   runs 1.6-2.3x faster, at about real time within 0.02 mm. Fewer iterations slow a fold.
+    ///   runs 1.6-2.7x faster (criterion: 2.3x), at about real time within 0.02 mm. Fewer iterations slow a
+    ///   fold.
     /// - A [`JointMode::Multibody`] with loops: 2 and 2, which its loop closure holds (sheet16 within
     ///   0.002 mm at about 100x real time).
     /// - A loop-free multibody: 2 and 8. At 2 x 2 a flap of the dual module ends 4.6 deg past its place

@@ -37,7 +37,7 @@ fn world(pattern: &Pattern, steps: Option<(usize, usize)>, joint_mode: JointMode
 fn frame(c: &mut Criterion) {
     let opts = ParseOptions::default();
     // `auto` gives sheet16 and dual_tetra the multibody (2 x 2 with loops, 2 x 8 without) and the Miura
-    // sheets projected joints (above 128 tiles, 1 x 4). The suffixed rows are earlier defaults, and
+    // sheets projected joints (above 64 tiles, 1 x 4). The suffixed rows are earlier defaults, and
     // projected joints on the small models.
     let (auto, projected) = (JointMode::Auto, JointMode::Projected);
     let models = [

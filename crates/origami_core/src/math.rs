@@ -124,6 +124,14 @@ pub fn rotation_vector(r: &Mat3) -> Vec3 {
     axis * angle
 }
 
+/// Two unit vectors that complete the unit vector `n` to a right-handed orthonormal basis `(u, w, n)`: the
+/// axes of the plane across `n`.
+pub fn plane_basis(n: &Vec3) -> [Vec3; 2] {
+    let helper = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let u = n.cross(&helper).normalize();
+    [u, n.cross(&u)]
+}
+
 /// Newell's normal of a closed polygon: its direction follows the right-hand rule of the vertex order and
 /// its length is twice the polygon's area. Works for non-convex polygons.
 pub fn newell_normal<'a>(points: impl Iterator<Item = &'a Vec3> + Clone) -> Vec3 {

@@ -15,7 +15,7 @@
 //! to a few iterations.
 
 use super::{Kinematics, KinematicsError};
-use crate::math::{rotation_about, rotation_vector, skew, Mat3, Vec3};
+use crate::math::{plane_basis, rotation_about, rotation_vector, skew, Mat3, Vec3};
 use crate::pattern::Pattern;
 
 /// A warm start further than this from the measurement on any hinge is ignored.
@@ -72,13 +72,7 @@ pub(crate) struct VertexLoop {
 /// faces and are hinges or joins (a cut or boundary edge opens the loop).
 pub(crate) fn vertex_loops(pattern: &Pattern, normal: &Vec3) -> Vec<VertexLoop> {
     let vs = pattern.vertices();
-    let helper = if normal.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    let u = normal.cross(&helper).normalize();
-    let w = normal.cross(&u);
+    let [u, w] = plane_basis(normal);
     let mut incident: Vec<Vec<usize>> = vec![Vec::new(); pattern.n_vertices()];
     for (e, &[a, b]) in pattern.edges().iter().enumerate() {
         incident[a].push(e);

@@ -1,7 +1,7 @@
 //! Geometric validation of a pattern: degenerate, self-intersecting and non-planar faces, duplicate vertices.
 
 use super::PatternError;
-use crate::math::{newell_normal, Vec3};
+use crate::math::{newell_normal, plane_basis, Vec3};
 
 /// Relative tolerance on lengths, against the face's or the sheet's size.
 const REL_TOL: f64 = 1e-9;
@@ -42,8 +42,7 @@ pub(super) fn check_face(
         }
     }
     // Work in the face's own plane so 3D faces get the same test as 2D ones.
-    let u = any_perpendicular(&nhat);
-    let w = nhat.cross(&u);
+    let [u, w] = plane_basis(&nhat);
     let flat: Vec<[f64; 2]> = pts
         .iter()
         .map(|p| {
@@ -110,11 +109,6 @@ pub(super) fn check_duplicate_vertices(vertices: &[Vec3]) -> Result<(), PatternE
         }
     }
     Ok(())
-}
-
-fn any_perpendicular(n: &Vec3) -> Vec3 {
-    let helper = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
-    n.cross(&helper).normalize()
 }
 
 fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {

@@ -21,6 +21,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rapier3d_f64::prelude::*;
 
 use super::{from_glam, to_glam, Vec3};
+use crate::math::plane_basis;
 
 /// A gap above this, m, gets a position step, and more from fresh Jacobians while one is left (up to
 /// [`EXTRA_STEPS`] more); what is left carries over to the next substep.
@@ -101,17 +102,6 @@ impl LoopClosure {
     }
 }
 
-/// Two unit vectors across `axis`.
-fn across(axis: &Vector3<f64>) -> [Vector3<f64>; 2] {
-    let helper = if axis.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let b = axis.cross(&helper).normalize();
-    [b, axis.cross(&b)]
-}
-
 impl Group {
     /// Fills `g` at the current poses and `residual` with the gaps; returns the worst gap, m.
     fn linearise(&mut self, mb: &Multibody, bodies: &RigidBodySet) -> f64 {
@@ -137,7 +127,7 @@ impl Group {
             });
             let com = hinge.bodies.map(|b| from_glam(bodies[b].center_of_mass()));
             let axis = (world[1][0] - world[0][0]).normalize();
-            let [b, c] = across(&axis);
+            let [b, c] = plane_basis(&axis);
             let rows: [(usize, Vector3<f64>); 5] = [
                 (0, Vector3::x()),
                 (0, Vector3::y()),

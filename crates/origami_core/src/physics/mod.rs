@@ -904,13 +904,7 @@ impl Simulation {
             }
             if let Some(loops) = &mut self.loop_closure {
                 if !loops.close(&mut self.multibody_joints, &mut self.bodies) {
-                    return Err(PhysicsError::Diverged {
-                        time_s: self.time_s,
-                        frame: self.frame,
-                        substep: sub,
-                        tile: 0,
-                        what: "or another made the loop closure's matrix indefinite".into(),
-                    });
+                    return Err(self.indefinite(sub, "loop closure's"));
                 }
             }
             let hinges = &self.hinges;
@@ -923,13 +917,7 @@ impl Simulation {
             self.time_s = (self.frame as f64 + alpha) * self.settings.frame_dt_s;
             self.check(sub)?;
             if !projected {
-                return Err(PhysicsError::Diverged {
-                    time_s: self.time_s,
-                    frame: self.frame,
-                    substep: sub,
-                    tile: 0,
-                    what: "or another made the hinge projection's matrix indefinite".into(),
-                });
+                return Err(self.indefinite(sub, "hinge projection's"));
             }
             self.update_angles();
             let mut touched_now = Vec::new();
@@ -1170,6 +1158,18 @@ impl Simulation {
             let ang = (s.angular_drag_n_m_s2 * w.length() + rate * i_min).min(i_min / dt);
             rb.add_force(-v * lin, false);
             rb.add_torque(-w * ang, false);
+        }
+    }
+
+    /// The error of a substep whose `solver` ("loop closure's", ...) met a matrix that is not positive
+    /// definite: a pose went NaN or blew up, so no tile can be named.
+    fn indefinite(&self, substep: usize, solver: &str) -> PhysicsError {
+        PhysicsError::Diverged {
+            time_s: self.time_s,
+            frame: self.frame,
+            substep,
+            tile: 0,
+            what: format!("or another made the {solver} matrix indefinite"),
         }
     }
 

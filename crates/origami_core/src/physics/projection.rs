@@ -22,8 +22,9 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
@@ -123,6 +124,7 @@ pub(super) struct Projector {
     factor: Vec<f64>,
     factor_scratch: MemBuffer,
     solve_scratch: MemBuffer,
+    /// Two right-hand sides, column-major: the velocity update's, then the position step's.
     rhs: Vec<f64>,
     /// Per block, this substep's centre of mass and world rotation.
     com: Vec<Vector3<f64>>,
@@ -134,6 +136,18 @@ pub(super) struct Projector {
     step: Vec<f64>,
 }
 
+/// faer's symbolic analysis, always supernodal. faer picks its scalar simplicial factorisation for sheets
+/// below about 1,000 tiles, by a flop-count rule; on these 6 x 6-block matrices the supernodal one is 2 to 3
+/// times faster at every size measured (Miura sheets, numeric factorisation: 36 tiles 0.38 -> 0.21 ms, 96
+/// tiles 1.7 -> 0.79, 144 tiles 4.0 -> 1.5, 256 tiles 2.0-3.1 -> 0.95), and the same at 1,024 tiles, where
+/// faer already chose it.
+fn symbolic_params() -> CholeskySymbolicParams<'static> {
+    CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    }
+}
+
 /// One point's velocity Jacobian on a body with centre of mass `com`: `[I, -[r]x]`, `r = p - com`.
 fn point_jacobian(p: &Vector3<f64>, com: &Vector3<f64>) -> Matrix3x6<f64> {
     let r = p - com;
@@ -141,6 +155,23 @@ fn point_jacobian(p: &Vector3<f64>, com: &Vector3<f64>) -> Matrix3x6<f64> {
     j.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
     j.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r.cross_matrix());
     j
+}
+
+/// `sum_k J_k(r_k)^T J_k(s_k)` over a hinge's two points, where `J(r) = [I, -[r]x]` is the velocity
+/// Jacobian of the point at lever arm `r` from a centre of mass (rows from `r`'s body, columns from `s`'s):
+/// `[[I, -[s]x], [[r]x, (r . s) I - s r^T]]` per point. In closed form, and both points' sum added at once,
+/// assembly takes 0.3 ms of a 1,024-tile sheet's factorisation; with nalgebra's products per point, 1.8 ms.
+fn point_pair_normal(r: &[Vector3<f64>; 2], s: &[Vector3<f64>; 2]) -> Matrix6<f64> {
+    let (sr, ss) = (r[0] + r[1], s[0] + s[1]);
+    let mut rot = Matrix3::identity() * (r[0].dot(&s[0]) + r[1].dot(&s[1]));
+    rot -= s[0] * r[0].transpose() + s[1] * r[1].transpose();
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() * 2.0));
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&-ss.cross_matrix());
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&sr.cross_matrix());
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&rot);
+    m
 }
 
 impl Projector {
@@ -223,11 +254,11 @@ impl Projector {
         }
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let symbolic =
-            factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, Default::default())
+            factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, symbolic_params())
                 .map_err(|_| "the hinge projection's symbolic factorisation failed")?;
         let factor_scratch =
             MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
-        let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let solve_scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(2, Par::Seq));
         let mean_mass = mass.iter().sum::<f64>() / n_blocks.max(1) as f64;
         let n_hinges = hinges.len();
         Ok(Some(Self {
@@ -247,7 +278,7 @@ impl Projector {
             symbolic,
             factor_scratch,
             solve_scratch,
-            rhs: vec![0.0; n],
+            rhs: vec![0.0; 2 * n],
             com: vec![Vector3::zeros(); n_blocks],
             rotation: vec![Matrix3::identity(); n_blocks],
             extent,
@@ -307,20 +338,18 @@ impl Projector {
         let pen = self.penalty;
         for hi in 0..self.hinges.len() {
             let h = self.hinges[hi];
-            for k in 0..2 {
-                let p = Self::world_point(bodies, tile_body, &h, k, 0);
-                let j: [Option<Matrix3x6<f64>>; 2] =
-                    [0, 1].map(|s| h.blocks[s].map(|b| point_jacobian(&p, &self.com[b])));
-                for (block, js) in h.blocks.iter().zip(&j) {
-                    if let (Some(b), Some(js)) = (block, js) {
-                        self.add_block(*b, *b, None, &(js.transpose() * js * pen));
-                    }
+            let p = [0, 1].map(|k| Self::world_point(bodies, tile_body, &h, k, 0));
+            // Each side's lever arms to the two points, and the two points' blocks of pen J^T J summed.
+            let arms = h.blocks.map(|b| b.map(|b| p.map(|pk| pk - self.com[b])));
+            for (block, r) in h.blocks.iter().zip(&arms) {
+                if let (Some(b), Some(r)) = (block, r) {
+                    self.add_block(*b, *b, None, &(point_pair_normal(r, r) * pen));
                 }
-                if let ([Some(a), Some(b)], [Some(ja), Some(jb)]) = (h.blocks, &j) {
-                    // c = p_a - p_b: the cross term carries a minus sign.
-                    let (hi_b, lo_b, jh, jl) = if a > b { (a, b, ja, jb) } else { (b, a, jb, ja) };
-                    self.add_block(hi_b, lo_b, h.off_rank, &(-(jh.transpose() * jl) * pen));
-                }
+            }
+            if let ([Some(a), Some(b)], [Some(ra), Some(rb)]) = (h.blocks, &arms) {
+                // c = p_a - p_b: the cross term carries a minus sign.
+                let (hi_b, lo_b, rh, rl) = if a > b { (a, b, ra, rb) } else { (b, a, rb, ra) };
+                self.add_block(hi_b, lo_b, h.off_rank, &(point_pair_normal(rh, rl) * -pen));
             }
         }
         if drives {
@@ -344,8 +373,8 @@ impl Projector {
         }
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(
-                self.rhs.len(),
-                self.rhs.len(),
+                self.step.len(),
+                self.step.len(),
                 &self.col_ptr,
                 None,
                 &self.row_idx,
@@ -365,10 +394,13 @@ impl Projector {
             .is_ok()
     }
 
-    /// Fills `rhs` with `-pen J^T e`, where `e[h][k]` is hinge `h`'s point-`k` residual (a position gap or
-    /// a relative velocity), and returns the largest residual.
+    /// Fills `rhs`'s column for velocities (`velocity`) or gaps with `-pen J^T e`, where `e[h][k]` is hinge
+    /// `h`'s point-`k` relative velocity or position gap, and returns the largest residual.
     fn fill_rhs(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle], velocity: bool) -> f64 {
-        self.rhs.iter_mut().for_each(|v| *v = 0.0);
+        let n = self.step.len();
+        let column = if velocity { 0..n } else { n..2 * n };
+        let rhs = &mut self.rhs[column];
+        rhs.iter_mut().for_each(|v| *v = 0.0);
         let mut worst = 0.0_f64;
         for h in &self.hinges {
             for k in 0..2 {
@@ -389,10 +421,22 @@ impl Projector {
                         let g: Vector6<f64> =
                             point_jacobian(&p[0], &self.com[b]).transpose() * e * (sign * self.penalty);
                         for r in 0..6 {
-                            self.rhs[6 * b + r] += g[r];
+                            rhs[6 * b + r] += g[r];
                         }
                     }
                 }
+            }
+        }
+        worst
+    }
+
+    /// The worst gap between a hinge's end points as its two tiles place them, m.
+    fn worst_gap(&self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> f64 {
+        let mut worst = 0.0_f64;
+        for h in &self.hinges {
+            for k in 0..2 {
+                let p = [0, 1].map(|s| Self::world_point(bodies, tile_body, h, k, s));
+                worst = worst.max((p[0] - p[1]).norm());
             }
         }
         worst
@@ -455,11 +499,20 @@ impl Projector {
         }
     }
 
-    fn solve(&mut self) {
-        let n = self.rhs.len();
+    /// Solves `rhs`'s velocity column (`velocity`), its gap column (`gaps`), or both in one pass over the
+    /// factor.
+    fn solve(&mut self, velocity: bool, gaps: bool) {
+        let n = self.step.len();
+        let columns = match (velocity, gaps) {
+            (true, true) => 0..2 * n,
+            (true, false) => 0..n,
+            (false, true) => n..2 * n,
+            (false, false) => return,
+        };
+        let k = columns.len() / n;
         LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
             Conj::No,
-            MatMut::from_column_major_slice_mut(&mut self.rhs, n, 1),
+            MatMut::from_column_major_slice_mut(&mut self.rhs[columns], n, k),
             Par::Seq,
             MemStack::new(&mut self.solve_scratch),
         );
@@ -489,6 +542,9 @@ impl Projector {
         if !self.factorise(bodies, tile_body, true) {
             return false;
         }
+        // The position step's right-hand side depends only on the poses, which the velocity update leaves
+        // alone, so its solve shares the first velocity solve's pass over the factor.
+        let gap_before = self.fill_rhs(bodies, tile_body, false);
         for i in 0..VELOCITY_ITERATIONS {
             self.fill_rhs(bodies, tile_body, true);
             // Gravity and the drives' impulses once; the second solve only removes what the first left open.
@@ -500,7 +556,7 @@ impl Projector {
                     }
                 }
             }
-            self.solve();
+            self.solve(true, i == 0 && gap_before > 0.0);
             for (k, &tile) in self.block_tile.iter().enumerate() {
                 let d = &self.rhs[6 * k..6 * k + 6];
                 let rb = &mut bodies[tile_body[tile]];
@@ -510,7 +566,7 @@ impl Projector {
                 rb.set_angvel(angvel, false);
             }
         }
-        let mut gap = self.close_gaps(bodies, tile_body);
+        let mut gap = self.close_gaps(bodies, tile_body, Some(gap_before));
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same
         // factorisation, a chord method, stalled at once.)
@@ -518,24 +574,36 @@ impl Projector {
             if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body, false) {
                 break;
             }
-            gap = self.close_gaps(bodies, tile_body);
+            gap = self.close_gaps(bodies, tile_body, None);
         }
         true
     }
 
     /// One Newton step of the positions toward the hinge constraints, bounded and backtracked (below).
+    /// `solved`: the worst gap, when `rhs`'s gap column already holds this configuration's solved step.
     /// Returns the worst gap after it, m.
-    fn close_gaps(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle]) -> f64 {
-        let before = self.fill_rhs(bodies, tile_body, false);
+    fn close_gaps(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+        solved: Option<f64>,
+    ) -> f64 {
+        let before = match solved {
+            Some(gap) => gap,
+            None => self.fill_rhs(bodies, tile_body, false),
+        };
         if before == 0.0 {
             return 0.0;
         }
-        self.solve();
+        if solved.is_none() {
+            self.solve(false, true);
+        }
+        let n = self.step.len();
         // Near a singular configuration (a flat sheet's vertices) the linearised closure asks for motions
         // far larger than the gap; such a step is cut back to MAX_STEP_PER_GAP gaps' worth.
         let largest = (0..self.block_tile.len())
             .map(|k| {
-                let d = &self.rhs[6 * k..6 * k + 6];
+                let d = &self.rhs[n + 6 * k..n + 6 * k + 6];
                 Vector3::new(d[0], d[1], d[2]).norm() + Vector3::new(d[3], d[4], d[5]).norm() * self.extent[k]
             })
             .fold(0.0_f64, f64::max);
@@ -544,13 +612,13 @@ impl Projector {
         self.start.clear();
         self.start
             .extend(self.block_tile.iter().map(|&t| *bodies[tile_body[t]].position()));
-        self.step.copy_from_slice(&self.rhs);
+        self.step.copy_from_slice(&self.rhs[n..]);
         // Backtracking: far from the linearisation's reach (a sheet unfolding toward flat) the full step can
         // open the hinges further; halve it until it closes them, or keep the tiles where they were.
         let mut after = before;
         for _ in 0..BACKTRACKS {
             self.move_tiles(bodies, tile_body, scale);
-            after = self.fill_rhs(bodies, tile_body, false);
+            after = self.worst_gap(bodies, tile_body);
             if after < before {
                 break;
             }

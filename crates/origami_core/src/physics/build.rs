@@ -452,6 +452,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             angle: initial[h],
             limits,
             limit_armed: true,
+            rows_on: true,
             joint: joint_ref,
         });
     }

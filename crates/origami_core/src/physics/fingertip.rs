@@ -101,6 +101,16 @@ impl Fingertip {
         }
     }
 
+    /// Where the fingertip is, where this frame's input puts it (world, m), and its radius, m: the reach
+    /// it can sweep before the frame ends.
+    pub(super) fn sweep(&self, bodies: &RigidBodySet, colliders: &ColliderSet) -> (Vector, Vector, f64) {
+        let radius = colliders[self.collider]
+            .shape()
+            .as_ball()
+            .map_or(0.0, |ball| ball.radius);
+        (bodies[self.body].translation(), self.target, radius)
+    }
+
     /// Reads this substep's contacts from the narrow phase; returns the tiles touched.
     pub(super) fn read_contacts(
         &mut self,

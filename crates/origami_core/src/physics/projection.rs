@@ -3,7 +3,8 @@
 //! rapier solves impulse joints by projected Gauss-Seidel, which converges slowly where a few hinges carry
 //! a large hanging sheet: its loops open by millimetres, and its multibody is far too slow at that size.
 //! In this mode rapier steps without gravity, and its hinge joints are velocity-only rows with no motor
-//! (they couple the tiles a contact pushes, keep their limit rows, and keep hinged tiles from colliding).
+//! (they couple the tiles a contact pushes, keep their limit rows, and keep hinged tiles from colliding),
+//! solved only in a sheet that a contact may push and on hinges near a limit (`Simulation::arm_rows`).
 //! After every rapier substep this module makes the velocity update, then moves the tiles back onto all
 //! hinge constraints, with one sparse Cholesky factorisation (faer) per substep of the tiles'
 //! mass-weighted normal equations

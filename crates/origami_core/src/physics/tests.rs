@@ -383,3 +383,43 @@ fn a_multibody_closes_its_loops_at_two_substeps() {
     );
     assert_eq!(run().1, angles, "same inputs, same outputs");
 }
+
+#[test]
+fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
+    let pat = bundled("sheet16");
+    let rows_on = |sim: &Simulation| sim.hinges.iter().filter(|h| h.rows_on).count();
+    let projected = Settings {
+        joint_mode: JointMode::Projected,
+        initial_angles: Some(vec![0.0; pat.n_hinges()]),
+        ..no_gravity()
+    };
+    let mut sim = Simulation::new(&pat, projected.clone()).unwrap();
+    sim.step(1).unwrap();
+    assert_eq!(rows_on(&sim), 0, "a free flat sheet needs no rows");
+    // A fingertip coming up under a tile: on before it touches, on while it pushes, off once it has left.
+    let (x, y) = (0.015, 0.015);
+    let tip = sim.add_fingertip([x, y, -0.05], 0.004).unwrap();
+    sim.step(1).unwrap();
+    assert_eq!(rows_on(&sim), 0, "the fingertip is 5 cm away");
+    sim.move_fingertip(tip, [x, y, -0.012]).unwrap();
+    sim.step(1).unwrap();
+    assert_eq!(rows_on(&sim), pat.n_hinges(), "the fingertip is within reach");
+    sim.move_fingertip(tip, [x, y, 0.002]).unwrap();
+    sim.step(2).unwrap();
+    assert!(!sim.fingertip_contacts(tip).unwrap().is_empty());
+    assert_eq!(rows_on(&sim), pat.n_hinges(), "the fingertip pushes");
+    sim.move_fingertip(tip, [x, y, -0.5]).unwrap();
+    sim.step(3).unwrap();
+    assert_eq!(rows_on(&sim), 0, "the fingertip has gone");
+    // A sheet lying on the ground keeps them.
+    let mut grounded = Simulation::new(
+        &pat,
+        Settings {
+            ground_z_m: Some(-0.001),
+            ..projected
+        },
+    )
+    .unwrap();
+    grounded.step(1).unwrap();
+    assert_eq!(rows_on(&grounded), pat.n_hinges(), "on the ground");
+}

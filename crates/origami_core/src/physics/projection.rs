@@ -39,8 +39,12 @@ use super::{from_glam, mat3_from_glam, to_glam};
 const PENALTY_PER_MASS: f64 = 1.0e7;
 /// Solves per substep for the velocities (the second removes what the first's regularisation left).
 const VELOCITY_ITERATIONS: usize = 2;
-/// The largest position step, as a multiple of the worst gap it closes.
-const MAX_STEP_PER_GAP: f64 = 30.0;
+/// The largest position step, as a multiple of the worst gap it closes. Near a flat sheet's vertices a
+/// Newton step can ask for 1,000 gaps' worth. At 30 the bound also cut the steps after a large release
+/// (a 1,024-tile Miura whose springs flip from folded to flat: 3.3 mm of gap after rapier's step, closed
+/// to only 81 um in four steps); at 100 it closed them to 19.5 um in fewer factorisations, and every
+/// projected test, the flat starts among them, passes at 100 and at 300.
+const MAX_STEP_PER_GAP: f64 = 100.0;
 /// Halvings of a position step that does not close the gaps.
 const BACKTRACKS: usize = 4;
 /// A gap left above this after a position step, m, gets up to [`EXTRA_STEPS`] more, each from a fresh
@@ -568,6 +572,7 @@ impl Projector {
             }
         }
         let mut gap = self.close_gaps(bodies, tile_body, Some(gap_before));
+
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same
         // factorisation, a chord method, stalled at once.)

@@ -1131,11 +1131,14 @@ impl Simulation {
     /// The rows are there so that a contact's impulse moves the tiles hinged to the one it pushes (see
     /// `build`); the projection holds the hinges either way. Where nothing touches a sheet they only cost
     /// time and slow its fold: rapier's iterations over them were half of a 1,024-tile Miura sheet's frame,
-    /// and without them its fold-and-release ran 1.2-1.3x faster, folded closer to its target (0.22 deg
-    /// off at the release, from 0.46) and opened its loops by up to 0.081 mm (from 0.019; the issue's
-    /// bound is 0.1). A sheet counts as touched when the last substep left a contact within rapier's
-    /// prediction distance on any of its tiles, when a fingertip's sweep to its input for this frame comes
-    /// within [`ROW_REACH_M`] of a tile's bounding sphere, or when a tile is that close to the ground.
+    /// and without them its fold-and-release ran 1.2-1.3x faster and folded closer to its target (0.22 deg
+    /// off at the release, from 0.46). Its loops then opened by up to 0.081 mm (from 0.019), all of it
+    /// left after the release by the position step's bound (`projection::MAX_STEP_PER_GAP`); at the bound
+    /// of 100, 0.0195 mm, and 0.10 deg.
+    ///
+    /// A sheet counts as touched when the last substep left a contact within rapier's prediction distance
+    /// on any of its tiles, when a fingertip's sweep to its input for this frame comes within
+    /// [`ROW_REACH_M`] of a tile's bounding sphere, or when a tile is that close to the ground.
     fn arm_rows(&mut self) {
         if self.projector.is_none() {
             return;

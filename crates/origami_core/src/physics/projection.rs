@@ -142,10 +142,10 @@ pub(super) struct Projector {
 }
 
 /// faer's symbolic analysis, always supernodal. faer picks its scalar simplicial factorisation for sheets
-/// below about 1,000 tiles, by a flop-count rule; on these 6 x 6-block matrices the supernodal one is 2 to 3
-/// times faster at every size measured (Miura sheets, numeric factorisation: 36 tiles 0.38 -> 0.21 ms, 96
-/// tiles 1.7 -> 0.79, 144 tiles 4.0 -> 1.5, 256 tiles 2.0-3.1 -> 0.95), and the same at 1,024 tiles, where
-/// faer already chose it.
+/// below about 1,000 tiles, by a flop-count rule; on these 6 x 6-block matrices the supernodal one is 1.5
+/// to 4 times faster at every size measured (Miura sheets, numeric factorisation, two runs: 36 tiles 0.12
+/// -> 0.06-0.10 ms, 96 tiles 0.53-0.75 -> 0.22-0.37, 144 tiles 1.0-1.8 -> 0.45-0.66, 256 tiles 2.5-4.9 ->
+/// 0.9-1.1), and the same at 1,024 tiles, where faer already chose it (5.5-6.2 ms).
 fn symbolic_params() -> CholeskySymbolicParams<'static> {
     CholeskySymbolicParams {
         supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
@@ -165,7 +165,8 @@ fn point_jacobian(p: &Vector3<f64>, com: &Vector3<f64>) -> Matrix3x6<f64> {
 /// `sum_k J_k(r_k)^T J_k(s_k)` over a hinge's two points, where `J(r) = [I, -[r]x]` is the velocity
 /// Jacobian of the point at lever arm `r` from a centre of mass (rows from `r`'s body, columns from `s`'s):
 /// `[[I, -[s]x], [[r]x, (r . s) I - s r^T]]` per point. In closed form, and both points' sum added at once,
-/// assembly takes 0.3 ms of a 1,024-tile sheet's factorisation; with nalgebra's products per point, 1.8 ms.
+/// assembly takes 0.3 ms of a 1,024-tile sheet's factorisation; with nalgebra's products per point, 0.9-1.8
+/// ms.
 fn point_pair_normal(r: &[Vector3<f64>; 2], s: &[Vector3<f64>; 2]) -> Matrix6<f64> {
     let (sr, ss) = (r[0] + r[1], s[0] + s[1]);
     let mut rot = Matrix3::identity() * (r[0].dot(&s[0]) + r[1].dot(&s[1]));

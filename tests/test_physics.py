@@ -266,6 +266,29 @@ def test_projected_joints_hold_a_hanging_256_tile_miura_closed() -> None:
     assert fold_error_deg < 2.0  # the springs really folded it in the second
 
 
+def test_a_1024_tile_miura_folds_and_releases_with_its_loops_closed() -> None:
+    # The large-sheet target, its accuracy half: the fold-and-release of benches/bench_physics.py
+    # (springs to the 60 deg Miura state for 0.5 s, then to flat). At the release rapier's step leaves
+    # millimetres of gap, which the projection must close within the frame, with rapier's hinge rows off
+    # since nothing touches the sheet.
+    pat = origami.Pattern.from_fold(miura_ori(32, 32, fold_deg=60.0))
+    target = pat.hinge_fold_angles
+    h = pat.n_hinges
+    sim = origami.Simulation(pat, initial_angles=np.zeros(h))
+    assert pat.n_tiles == 1024 and sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(h, 0.01), rest=target)
+    gap = fold_error_deg = 0.0
+    for i in range(30):
+        if i == 15:
+            fold_error_deg = float(np.degrees(np.abs(sim.hinge_angles() - target).max()))
+            sim.set_hinge_springs(rest=np.zeros(h))
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+    assert gap < 0.1e-3
+    assert fold_error_deg < 1.0  # folded within half a second
+    assert np.degrees(np.abs(sim.hinge_angles()).max()) < np.degrees(np.abs(target).max())  # released
+
+
 def test_auto_projects_the_joints_of_sheets_over_64_tiles() -> None:
     # Up to 64 tiles `auto` keeps the multibody; above, its dense loop closure falls below real time, and
     # projected joints fold a 96-tile sheet hanging from its root tile with the loops closed.

@@ -539,13 +539,17 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     for &r in kin.roots() {
         component_root[tile_component[r]] = r;
     }
-    let tile_points = (0..n_tiles)
+    let tile_points: Vec<Vec<Vector>> = (0..n_tiles)
         .map(|t| {
             pattern.tile_vertices()[t]
                 .iter()
                 .map(|&v| to_glam(&(pattern.vertices()[v] - tile_centroid[t])))
                 .collect()
         })
+        .collect();
+    let tile_extent_m = tile_points
+        .iter()
+        .map(|pts| pts.iter().map(|p| p.length()).fold(0.0, f64::max))
         .collect();
     let mut component_multibody = HashMap::new();
     for hinge in &hinges {
@@ -560,6 +564,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         tile_body,
         tile_centroid,
         tile_points,
+        tile_extent_m,
         component_multibody,
         collider_tile,
         tile_component,
@@ -592,11 +597,6 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     if joint_mode == JointMode::Projected {
         let tiles: Vec<[usize; 2]> = sim.hinges.iter().map(|h| h.tiles).collect();
         let points: Vec<[[Vec3; 2]; 2]> = sim.hinges.iter().map(HingeJoint::axis_points).collect();
-        let extent: Vec<f64> = sim
-            .tile_points
-            .iter()
-            .map(|pts| pts.iter().map(|p| p.length()).fold(0.0, f64::max))
-            .collect();
         let axes: Vec<Vec3> = sim.hinges.iter().map(|h| h.axis).collect();
         sim.projector = projection::Projector::new(
             &sim.bodies,
@@ -604,7 +604,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
             &tiles,
             &points,
             &axes,
-            &extent,
+            &sim.tile_extent_m,
             Vec3::from(sim.settings.gravity),
         )
         .map_err(|reason| bad("joint_mode", "projected", reason))?;

@@ -152,7 +152,7 @@ impl JointMode {
     /// Substeps per frame and solver iterations that suit this (resolved) formulation on `pattern`:
     /// - [`JointMode::Projected`]: 1 and 4. Its direct solve holds the hinges, so one rapier step a frame
     ///   will do; at 1 x 4 rapier's own substeps are as short as at 2 x 2, and the 1,024-tile Miura sheet
-    ///   runs 1.6-2.7x faster (criterion: 2.3x), at about real time within 0.02 mm. Fewer iterations slow a
+    ///   runs 1.6-2.7x faster than at 2 x 2 (criterion: 2.3x), within 0.02 mm. Fewer iterations slow a
     ///   fold.
     /// - A [`JointMode::Multibody`] with loops: 2 and 2, which its loop closure holds (sheet16 within
     ///   0.002 mm at about 100x real time).
@@ -381,6 +381,8 @@ pub struct Simulation {
     tile_centroid: Vec<Vec3>,
     /// Per tile, its polygon's corners in its body frame (for the speed cap).
     tile_points: Vec<Vec<Vector>>,
+    /// Per tile, its farthest corner from its flat centroid, m.
+    tile_extent_m: Vec<f64>,
     /// Per component with a multibody, one of its joints (to reach its generalized velocities).
     component_multibody: std::collections::HashMap<usize, MultibodyJointHandle>,
     collider_tile: std::collections::HashMap<ColliderHandle, usize>,
@@ -421,6 +423,17 @@ pub struct Simulation {
 /// How near a fingertip's sweep or the ground must come to a tile's polygon's bounding sphere, m, for
 /// rapier to solve its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
+
+/// The distance from `p` to the segment from `a` to `b`, m.
+fn distance_to_segment(p: Vector, a: Vector, b: Vector) -> f64 {
+    let ab = b - a;
+    let along = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * along - p).length()
+}
 
 pub(super) fn to_glam(v: &Vec3) -> Vector {
     Vector::new(v.x, v.y, v.z)
@@ -1164,22 +1177,11 @@ impl Simulation {
             if touched[c] {
                 continue;
             }
-            let rb = &self.bodies[b];
-            let centre = rb.translation();
-            let reach = ROW_REACH_M
-                + self.tile_points[tile]
-                    .iter()
-                    .map(|p| p.length())
-                    .fold(0.0, f64::max);
-            let near_tip = sweeps.iter().any(|&(from, to, radius)| {
-                let path = to - from;
-                let along = if path.length_squared() > 0.0 {
-                    ((centre - from).dot(path) / path.length_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                (from + path * along - centre).length() < reach + radius
-            });
+            let centre = self.bodies[b].translation();
+            let reach = ROW_REACH_M + self.tile_extent_m[tile];
+            let near_tip = sweeps
+                .iter()
+                .any(|&(from, to, radius)| distance_to_segment(centre, from, to) < reach + radius);
             let near_ground = self.settings.ground_z_m.is_some_and(|z| centre.z - z < reach);
             touched[c] = near_tip || near_ground;
         }

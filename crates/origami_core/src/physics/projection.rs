@@ -573,7 +573,6 @@ impl Projector {
             }
         }
         let mut gap = self.close_gaps(bodies, tile_body, Some(gap_before));
-
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same
         // factorisation, a chord method, stalled at once.)

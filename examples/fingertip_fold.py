@@ -8,6 +8,8 @@ tiles that share no hinge interpenetrate, and the fingertip stays on its side of
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 import origami
@@ -15,11 +17,14 @@ import origami
 RADIUS_M = 0.004
 
 
-def run(final_deg: float = 95.0, frames: int = 90, hold_frames: int = 30) -> dict[str, np.ndarray]:
+def run(
+    final_deg: float = 95.0, frames: int = 90, hold_frames: int = 30, **settings: Any
+) -> dict[str, np.ndarray]:
     """Fold the corner; per frame return the angles (deg), the deepest tile-tile penetration (m), and the
-    fingertip centre's signed distance from tile 8's mid-plane (m, negative = the side it pushes from)."""
+    fingertip centre's signed distance from tile 8's mid-plane (m, negative = the side it pushes from).
+    ``settings`` go to `origami.Simulation` (e.g. ``joint_mode``; ``auto`` gives sheet16 a multibody)."""
     pat = origami.load_pattern("sheet16")
-    sim = origami.Simulation(pat, gravity=[0, 0, 0])
+    sim = origami.Simulation(pat, gravity=[0, 0, 0], **settings)
     v = pat.vertices
     mid = v[2]  # the fold line runs through vertices 1, 2 and 3
     u = (v[9] - mid) / np.linalg.norm(v[9] - mid)  # from the fold line toward the corner

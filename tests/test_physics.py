@@ -63,6 +63,24 @@ def test_fingertip_folds_the_corner_pair_without_passing_through() -> None:
     assert r["side_m"].max() < -0.002
 
 
+@pytest.mark.parametrize("steps", [(None, None), (2, 4), (8, 8)])
+def test_projected_joints_fold_the_corner_pair_where_the_fingertip_takes_it(
+    steps: tuple[int | None, int | None],
+) -> None:
+    # The same demo with the hinges projected: the projection holds the fingertip's contact, so the
+    # corner follows the fingertip (its arc ends at 95 deg, pressed 0.5 mm into the tile 9 mm from the
+    # fold line: 95 + atan(0.5 / 9) = 98.2 deg) and the springs' reaction goes into the whole sheet. Without
+    # the hold the fingertip passed through tile 8 at 1 x 4 and 2 x 4, and other hinges swung to 63 deg.
+    substeps, iterations = steps
+    r = example("fingertip_fold").run(joint_mode="projected", substeps=substeps, solver_iterations=iterations)
+    final = r["angles_deg"][-1]
+    expected = 95.0 + np.degrees(np.arctan(0.5 / 9.0))
+    assert final[8] == pytest.approx(expected, abs=1.0) and final[9] == pytest.approx(expected, abs=1.0)
+    assert np.abs(np.delete(r["angles_deg"], [8, 9], axis=1)).max() < 1.0  # at every frame
+    assert r["penetration_m"].max() < 0.2e-3
+    assert r["side_m"].max() < -0.002
+
+
 def test_actuated_tetrahedron_closes_with_tips_within_1_mm() -> None:
     r = example("tetra_close").run()
     assert r["max_gap_m"] < 1e-3

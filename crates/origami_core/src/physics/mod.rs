@@ -420,6 +420,11 @@ pub struct Simulation {
     loop_closure: Option<loop_closure::LoopClosure>,
 }
 
+/// How near a fingertip must be to a tile, m, for the projection to hold the point it touches
+/// (`Simulation::contact_rows`): a contact further off cannot close within a substep at the hand's speeds
+/// the projection sees (what rapier's substep has left).
+const CONTACT_MARGIN_M: f64 = 0.002;
+
 /// How near a fingertip's sweep or the ground must come to a tile's polygon's bounding sphere, m, for
 /// rapier to solve its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
@@ -928,6 +933,12 @@ impl Simulation {
                     return Err(self.indefinite(sub, "loop closure's"));
                 }
             }
+            if self.projector.is_some() && !self.fingertips.is_empty() {
+                let rows = self.contact_rows();
+                if let Some(projector) = &mut self.projector {
+                    projector.set_contacts(rows);
+                }
+            }
             let hinges = &self.hinges;
             let projected = match &mut self.projector {
                 Some(projector) => {
@@ -943,12 +954,28 @@ impl Simulation {
             self.update_angles();
             let mut touched_now = Vec::new();
             for i in 0..self.fingertips.len() {
-                let touched = self.fingertips[i].read_contacts(
+                let mut touched = self.fingertips[i].read_contacts(
                     dt,
                     &self.colliders,
                     &self.narrow_phase,
                     &self.collider_tile,
                 );
+                if let Some(projector) = &self.projector {
+                    // The projection's holds are contacts too: in them the fingertip carries the springs.
+                    for (row, impulse) in projector.contact_impulses().filter(|(row, _)| row.tip == i) {
+                        let point = self.bodies[self.tile_body[row.tile]]
+                            .position()
+                            .transform_point(to_glam(&row.local_point));
+                        self.fingertips[i].contacts.push(Contact {
+                            tile: row.tile,
+                            force_n: (impulse / dt).into(),
+                            point_m: point.into(),
+                        });
+                        if !touched.contains(&row.tile) {
+                            touched.push(row.tile);
+                        }
+                    }
+                }
                 for tile in touched {
                     let c = self.tile_component[tile];
                     self.component_last_touch_s[c] = self.time_s;
@@ -1136,6 +1163,51 @@ impl Simulation {
                 self.hinges[h].limit_armed = armed;
             }
         }
+    }
+
+    /// With projected joints, every fingertip's contacts with tiles, at the poses rapier's substep has just
+    /// left, for the projection to hold: a point of the tile within [`CONTACT_MARGIN_M`] of the fingertip,
+    /// the normal along which the fingertip pushes it, and the fingertip's velocity, friction and cap.
+    fn contact_rows(&self) -> Vec<projection::ContactRow> {
+        let mut rows = Vec::new();
+        for (i, tip) in self.fingertips.iter().enumerate() {
+            let (centre, _, radius) = tip.sweep(&self.bodies, &self.colliders);
+            let tip_rb = &self.bodies[tip.body];
+            let ball = rapier3d_f64::parry::shape::Ball::new(radius);
+            for (tile, &b) in self.tile_body.iter().enumerate() {
+                let rb = &self.bodies[b];
+                if !rb.is_dynamic()
+                    || (rb.translation() - centre).length()
+                        > radius + self.tile_extent_m[tile] + CONTACT_MARGIN_M
+                {
+                    continue;
+                }
+                for &handle in rb.colliders() {
+                    let collider = &self.colliders[handle];
+                    let Ok(Some(c)) = rapier3d_f64::parry::query::contact(
+                        tip_rb.position(),
+                        &ball,
+                        collider.position(),
+                        collider.shape(),
+                        CONTACT_MARGIN_M,
+                    ) else {
+                        continue;
+                    };
+                    rows.push(projection::ContactRow {
+                        tip: i,
+                        tile,
+                        local_point: from_glam(rb.position().inverse_transform_point(c.point2)),
+                        normal: from_glam(c.normal1),
+                        tip_velocity: from_glam(tip_rb.linvel()),
+                        dist: c.dist,
+                        // rapier's default rule: the mean of the two coefficients.
+                        friction: 0.5 * (self.settings.fingertip_friction + collider.friction()),
+                        max_impulse: self.settings.fingertip_mass_kg * self.settings.fingertip_max_speed_m_s,
+                    });
+                }
+            }
+        }
+        rows
     }
 
     /// With projected joints, switches rapier's hinge rows on only in sheets that a contact may push this

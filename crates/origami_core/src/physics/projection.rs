@@ -90,6 +90,34 @@ impl HingeDrive {
     }
 }
 
+/// A point of a tile that a fingertip touches or nearly touches, held in the velocity update and the
+/// position step. Without it the projection adds the hinge springs after rapier has solved the
+/// fingertip's contact without them; at 1/30 s a light tile's spring weight `dt^2 k + dt c` is many times
+/// its inertia, so the update snapped a pressed hinge back through the fingertip (`docs/physics.md`,
+/// "Contacts in the projection").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct ContactRow {
+    /// The fingertip's index, and the tile it touches.
+    pub tip: usize,
+    pub tile: usize,
+    /// The contact point on the tile's surface, in the tile's body frame.
+    pub local_point: Vector3<f64>,
+    /// Unit normal (world) along which the fingertip pushes the tile.
+    pub normal: Vector3<f64>,
+    /// The fingertip's velocity (world, m/s).
+    pub tip_velocity: Vector3<f64>,
+    /// Signed separation, m (negative: penetration).
+    pub dist: f64,
+    pub friction: f64,
+    /// The largest normal impulse the fingertip can hand a tile in one substep, N s (the paper's
+    /// collision-force cap `F_c dt = M V_h`).
+    pub max_impulse: f64,
+}
+
+/// Projected Gauss-Seidel sweeps over the contacts' small system (three unknowns per contact; a sweep
+/// costs nothing beside a factorisation).
+const CONTACT_SWEEPS: usize = 50;
+
 /// One hinge: its tiles, their blocks among the unknowns (`None`: a fixed tile), and its two axis end
 /// points in each tile's body frame.
 #[derive(Debug, Clone, Copy)]
@@ -110,6 +138,8 @@ struct Hinge {
 pub(super) struct Projector {
     /// Per dynamic tile (block): its tile, mass and body-frame inertia about its centre of mass.
     block_tile: Vec<usize>,
+    /// Per tile, its block (`None`: a fixed tile).
+    block_of_tile: Vec<Option<usize>>,
     mass: Vec<f64>,
     local_inertia: Vec<Matrix3<f64>>,
     hinges: Vec<Hinge>,
@@ -139,6 +169,9 @@ pub(super) struct Projector {
     /// A position step's start poses and solution, kept between calls so the hot path does not allocate.
     start: Vec<Pose>,
     step: Vec<f64>,
+    /// This substep's fingertip contacts, and the impulse each handed its tile (N s, world).
+    contacts: Vec<ContactRow>,
+    contact_impulse: Vec<Vector3<f64>>,
 }
 
 /// faer's symbolic analysis, always supernodal. faer picks its scalar simplicial factorisation for sheets
@@ -273,6 +306,7 @@ impl Projector {
             drive_weight: vec![0.0; n_hinges],
             drive_impulse: vec![0.0; n_hinges],
             block_tile,
+            block_of_tile,
             penalty: PENALTY_PER_MASS * mean_mass,
             mass,
             local_inertia,
@@ -290,6 +324,8 @@ impl Projector {
             extent,
             start: Vec::with_capacity(n_blocks),
             step: vec![0.0; n],
+            contacts: Vec::new(),
+            contact_impulse: Vec::new(),
         }))
     }
 
@@ -453,6 +489,128 @@ impl Projector {
         from_glam(bodies[tile_body[h.tiles[0]]].rotation() * to_glam(&h.axis))
     }
 
+    /// Sets this substep's fingertip contacts (before [`Projector::project`]).
+    pub(super) fn set_contacts(&mut self, rows: Vec<ContactRow>) {
+        self.contact_impulse = vec![Vector3::zeros(); rows.len()];
+        self.contacts = rows;
+    }
+
+    /// The last substep's contacts that pushed, and the impulse each handed its tile (N s, world).
+    pub(super) fn contact_impulses(&self) -> impl Iterator<Item = (&ContactRow, Vector3<f64>)> {
+        self.contacts
+            .iter()
+            .zip(&self.contact_impulse)
+            .filter(|(row, j)| j.dot(&row.normal) > 0.0)
+            .map(|(row, j)| (row, *j))
+    }
+
+    /// Holds the fingertips' contacts against the velocity update: the impulses `lambda` that keep each
+    /// contact point from approaching its fingertip faster than closes its gap in the substep `dt`,
+    /// pushing only (`0 <= lambda_n <= ` the fingertip's cap) and within the friction cone, applied
+    /// through the hinge-constrained compliance `A^-1` of this substep's factorisation. With `G` the
+    /// contacts' Jacobian (normal and two tangents each), the small system `G A^-1 G^T lambda + b` is
+    /// solved by projected Gauss-Seidel, and `dv = A^-1 G^T lambda`: the sheet and its springs answer the
+    /// fingertip as one body, as a multibody's contact solve would.
+    fn hold_contacts(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle], dt: f64) {
+        let rows: Vec<(usize, ContactRow)> = self
+            .contacts
+            .iter()
+            .enumerate()
+            .filter_map(|(c, row)| self.block_of_tile[row.tile].map(|_| (c, *row)))
+            .collect();
+        if rows.is_empty() {
+            return;
+        }
+        let n = self.step.len();
+        let m = 3 * rows.len();
+        // Per unknown: its block, its Jacobian row on that block, and the relative velocity it starts at.
+        let mut block = Vec::with_capacity(m);
+        let mut g = Vec::with_capacity(m);
+        let mut b = Vec::with_capacity(m);
+        for (_, row) in &rows {
+            let k = self.block_of_tile[row.tile].unwrap_or_default();
+            let rb = &bodies[tile_body[row.tile]];
+            let p = from_glam(rb.position().transform_point(to_glam(&row.local_point)));
+            let r = p - self.com[k];
+            let v = from_glam(rb.velocity_at_point(to_glam(&p))) - row.tip_velocity;
+            let [t1, t2] = crate::math::plane_basis(&row.normal);
+            for (i, d) in [row.normal, t1, t2].into_iter().enumerate() {
+                let mut gk = Vector6::zeros();
+                gk.fixed_rows_mut::<3>(0).copy_from(&d);
+                gk.fixed_rows_mut::<3>(3).copy_from(&r.cross(&d));
+                block.push(k);
+                g.push(gk);
+                // The normal may approach by the gap's worth in one substep.
+                b.push(d.dot(&v) + if i == 0 { row.dist.max(0.0) / dt } else { 0.0 });
+            }
+        }
+        let mut y = vec![0.0; n * m];
+        for (k, gk) in g.iter().enumerate() {
+            y[k * n + 6 * block[k]..k * n + 6 * block[k] + 6].copy_from_slice(gk.as_slice());
+        }
+        let mut scratch = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(m, Par::Seq));
+        LltRef::new(&self.symbolic, &self.factor).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut y, n, m),
+            Par::Seq,
+            MemStack::new(&mut scratch),
+        );
+        let delassus: Vec<f64> = (0..m * m)
+            .map(|kl| {
+                let (k, l) = (kl / m, kl % m);
+                g[k].dot(&Vector6::from_column_slice(
+                    &y[l * n + 6 * block[k]..l * n + 6 * block[k] + 6],
+                ))
+            })
+            .collect();
+        let mut lambda = vec![0.0; m];
+        let residual = |lambda: &[f64], k: usize| -> f64 {
+            b[k] + (0..m).map(|l| delassus[k * m + l] * lambda[l]).sum::<f64>()
+        };
+        for _ in 0..CONTACT_SWEEPS {
+            for (c, (_, row)) in rows.iter().enumerate() {
+                let k = 3 * c;
+                if delassus[k * m + k] <= 0.0 {
+                    continue;
+                }
+                let normal = lambda[k] - residual(&lambda, k) / delassus[k * m + k];
+                lambda[k] = normal.clamp(0.0, row.max_impulse);
+                for t in [k + 1, k + 2] {
+                    if delassus[t * m + t] > 0.0 {
+                        lambda[t] -= residual(&lambda, t) / delassus[t * m + t];
+                    }
+                }
+                let limit = row.friction * lambda[k];
+                let tangential = lambda[k + 1].hypot(lambda[k + 2]);
+                if tangential > limit {
+                    lambda[k + 1] *= limit / tangential;
+                    lambda[k + 2] *= limit / tangential;
+                }
+            }
+        }
+        for (kb, &tile) in self.block_tile.iter().enumerate() {
+            let mut d = Vector6::zeros();
+            for (k, l) in lambda.iter().enumerate() {
+                if *l != 0.0 {
+                    d += Vector6::from_column_slice(&y[k * n + 6 * kb..k * n + 6 * kb + 6]) * *l;
+                }
+            }
+            if d == Vector6::zeros() {
+                continue;
+            }
+            let rb = &mut bodies[tile_body[tile]];
+            let linvel = rb.linvel() + Vector::new(d[0], d[1], d[2]);
+            let angvel = rb.angvel() + Vector::new(d[3], d[4], d[5]);
+            rb.set_linvel(linvel, false);
+            rb.set_angvel(angvel, false);
+        }
+        for (c, (index, row)) in rows.iter().enumerate() {
+            let [t1, t2] = crate::math::plane_basis(&row.normal);
+            self.contact_impulse[*index] =
+                row.normal * lambda[3 * c] + t1 * lambda[3 * c + 1] + t2 * lambda[3 * c + 2];
+        }
+    }
+
     /// Sets hinge `h`'s drive (the simulation's hinge index).
     pub(super) fn set_drive(&mut self, h: usize, drive: HingeDrive) {
         self.drives[h] = drive;
@@ -572,6 +730,7 @@ impl Projector {
                 rb.set_angvel(angvel, false);
             }
         }
+        self.hold_contacts(bodies, tile_body, dt);
         let mut gap = self.close_gaps(bodies, tile_body, Some(gap_before));
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same

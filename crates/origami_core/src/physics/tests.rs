@@ -397,6 +397,7 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
     sim.step(1).unwrap();
     assert_eq!(rows_on(&sim), 0, "a free flat sheet needs no rows");
     // A fingertip coming up under a tile: on before it touches, on while it pushes, off once it has left.
+    // (It kicks the free sheet up at its own speed, so the push lasts a frame.)
     let (x, y) = (0.015, 0.015);
     let tip = sim.add_fingertip([x, y, -0.05], 0.004).unwrap();
     sim.step(1).unwrap();
@@ -405,7 +406,7 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
     sim.step(1).unwrap();
     assert_eq!(rows_on(&sim), pat.n_hinges(), "the fingertip is within reach");
     sim.move_fingertip(tip, [x, y, 0.002]).unwrap();
-    sim.step(2).unwrap();
+    sim.step(1).unwrap();
     assert!(!sim.fingertip_contacts(tip).unwrap().is_empty());
     assert_eq!(rows_on(&sim), pat.n_hinges(), "the fingertip pushes");
     sim.move_fingertip(tip, [x, y, -0.5]).unwrap();

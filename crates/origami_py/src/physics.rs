@@ -21,7 +21,8 @@ use crate::utils::{f64_array, values, without_gil};
 /// 0.002 mm at 2 substeps, about 100x real time). With
 /// ``joint_mode="auto"`` patterns over 64 tiles use ``"projected"`` joints: after every substep one
 /// sparse direct solve applies gravity and the hinge springs and motors, removes the velocity that would
-/// open a hinge, and moves the tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
+/// open a hinge, holds each fingertip's contact (so a pressed hinge folds and no other), and moves the
+/// tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
 /// loops within about 0.02 mm where plain impulse joints (``"impulse"``) open by millimetres, and runs
 /// sheet16 at 150-290x real time (see ``docs/physics.md``). Hinged tile pairs
 /// never collide; every other pair does (``tile_contacts``). By default the root tile is anchored where
@@ -411,7 +412,8 @@ impl Simulation {
     }
 
     /// Fingertip ``f``'s contacts in the last substep: a dict of ``tile`` (K,) int, ``force`` (K, 3) N on
-    /// the tile and ``point`` (K, 3) m.
+    /// the tile and ``point`` (K, 3) m. With projected joints the projection's hold of a contact is a row
+    /// of its own beside rapier's (its normal force and friction, averaged over the substep).
     fn fingertip_contacts<'py>(&self, py: Python<'py>, f: usize) -> PyResult<Bound<'py, PyDict>> {
         self.with(|sim| {
             let c = sim.fingertip_contacts(f).map_err(ToPyErr::to_py)?;

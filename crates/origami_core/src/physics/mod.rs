@@ -181,9 +181,12 @@ impl JointMode {
     }
 }
 
-/// Above this many tiles, [`JointMode::Auto`] uses projected joints. Below it the multibody holds the
-/// small demos' contacts, where projected joints let a fingertip slip through a tile; above it the
-/// multibody's dense loop closure falls below real time (Miura sheets at its defaults: 64 tiles 1.2x,
+/// Above this many tiles, [`JointMode::Auto`] uses projected joints. Below it the multibody passes small
+/// demos that projected joints fail: with every pattern projected, nine physics tests fail (the release
+/// drag, the tetrahedron's closed seam, the dual module, the poked ten-minute run, passive energy, the
+/// joint modes' agreement, the fast hand, the ground, and the fingertip demo's 90 +- 5 deg, which the
+/// projected corner passes at 98.2 deg by following the fingertip). Above it the multibody's dense loop closure falls below
+/// real time (Miura sheets at its defaults: 64 tiles 1.2x,
 /// 96 tiles 0.6x, 128 tiles 0.2x; projected joints 22x, 23x and 10x). Numbers: `docs/physics.md`.
 pub const AUTO_MULTIBODY_MAX_TILES: usize = 64;
 
@@ -839,7 +842,8 @@ impl Simulation {
         Ok(self.bodies[tip.body].translation().into())
     }
 
-    /// The contacts fingertip `handle` made in the last substep.
+    /// The contacts fingertip `handle` made in the last substep: rapier's, then with projected joints the
+    /// projection's holds (`projection::Projector::hold_contacts`).
     pub fn fingertip_contacts(&self, handle: usize) -> Result<&[Contact], PhysicsError> {
         let tip = self
             .fingertips

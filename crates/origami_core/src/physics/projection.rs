@@ -5,8 +5,8 @@
 //! In this mode rapier steps without gravity, and its hinge joints are velocity-only rows with no motor
 //! (they couple the tiles a contact pushes, keep their limit rows, and keep hinged tiles from colliding),
 //! solved only in a sheet that a contact may push and on hinges near a limit (`Simulation::arm_rows`).
-//! After every rapier substep this module makes the velocity update, then moves the tiles back onto all
-//! hinge constraints, with one sparse Cholesky factorisation (faer) per substep of the tiles'
+//! After every rapier substep this module makes the velocity update (holding the fingertips' contacts in
+//! it, [`Projector::hold_contacts`]), then moves the tiles back onto all hinge constraints, with one sparse Cholesky factorisation (faer) per substep of the tiles'
 //! mass-weighted normal equations
 //!
 //! `(M + J^T J / mu + W) dx = b`,
@@ -94,7 +94,7 @@ impl HingeDrive {
 /// position step. Without it the projection adds the hinge springs after rapier has solved the
 /// fingertip's contact without them; at 1/30 s a light tile's spring weight `dt^2 k + dt c` is many times
 /// its inertia, so the update snapped a pressed hinge back through the fingertip (`docs/physics.md`,
-/// "Contacts in the projection").
+/// "Fingertip contacts held in the projection").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct ContactRow {
     /// The fingertip's index, and the tile it touches.

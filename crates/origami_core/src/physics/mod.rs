@@ -185,9 +185,9 @@ impl JointMode {
 /// demos that projected joints fail: with every pattern projected, nine physics tests fail (the release
 /// drag, the tetrahedron's closed seam, the dual module, the poked ten-minute run, passive energy, the
 /// joint modes' agreement, the fast hand, the ground, and the fingertip demo's 90 +- 5 deg, which the
-/// projected corner passes at 98.2 deg by following the fingertip). Above it the multibody's dense loop closure falls below
-/// real time (Miura sheets at its defaults: 64 tiles 1.2x,
-/// 96 tiles 0.6x, 128 tiles 0.2x; projected joints 22x, 23x and 10x). Numbers: `docs/physics.md`.
+/// projected corner passes at 98.2 deg by following the fingertip). Above it the multibody's dense loop
+/// closure falls below real time (Miura sheets at its defaults: 64 tiles 1.2x, 96 tiles 0.6x, 128 tiles
+/// 0.2x; projected joints 22x, 23x and 10x). Numbers: `docs/physics.md`.
 pub const AUTO_MULTIBODY_MAX_TILES: usize = 64;
 
 /// Every setting of a [`Simulation`], SI units. `Default` gives the paper's defaults.

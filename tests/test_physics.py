@@ -392,6 +392,30 @@ def test_a_fingertip_lifts_a_corner_of_a_144_tile_sheet_without_tearing_it() -> 
     assert gap < 0.1e-3 and penetration < 0.2e-3
 
 
+def test_a_poked_144_tile_sheet_keeps_its_hinges_closed() -> None:
+    # 30 s of random pokes from above and below (the long run's), on a Miura sheet with Kapton-like 1e-4
+    # N m/rad springs hanging from its root tile: projected joints, at their defaults. With 3 position
+    # steps a substep at most, its hinges opened by up to 0.52 mm; the steps that still converge close them.
+    pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))
+    sim = origami.Simulation(pat)
+    assert sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(pat.n_hinges, 1e-4), rest=np.zeros(pat.n_hinges))
+    rng = np.random.default_rng(1)
+    lo, hi = pat.vertices.min(axis=0), pat.vertices.max(axis=0)
+    tip = sim.add_fingertip([0.02, 0.02, 0.05], 0.004)
+    worst, next_poke = 0.0, 0
+    for i in range(900):
+        if i >= next_poke:
+            xy, side, start = lo[:2] + rng.random(2) * (hi[:2] - lo[:2]), rng.choice([-1.0, 1.0]), i
+            next_poke = i + int(rng.integers(30, 90))
+        k = i - start
+        depth = 0.02 * side * (1 - abs(k - 7) / 7) if k < 15 else 0.0
+        sim.move_fingertip(tip, [*xy, 0.03 * side - depth * 2])
+        sim.step(1)
+        worst = max(worst, float(sim.closure_errors()[:, 0].max()))
+    assert worst < 0.1e-3
+
+
 def test_soft_miura_stays_closed_at_16_substeps() -> None:
     demo = example("fold_release")
     at_16 = demo.run("miura_4x4", seconds=10.0, stiffness=1e-4, substeps=16)

@@ -53,8 +53,14 @@ const BACKTRACKS: usize = 4;
 const GAP_TOLERANCE_M: f64 = 2.0e-5;
 /// What is left after them carries over to the next substep. Near flat, where the linearisation
 /// converges only linearly, up to 20 closed the first frames of a fold from flat faster, but cost 1.5x on
-/// an unclosable start (the 16 x 16 Miura at 8 x 8 from +-0.5 rad: 91 ms a frame against 60 at 3).
-const EXTRA_STEPS: usize = 3;
+/// an unclosable start (the 16 x 16 Miura at 8 x 8 from +-0.5 rad: 91 ms a frame against 60 at 3), so
+/// after [`CONVERGING_AFTER`] steps more are taken only while each closes at least a tenth of the gap.
+/// They matter where a hand pokes a sheet: a 144-tile Miura with 1e-4 N m/rad springs, hanging from its
+/// root and poked at random for a minute, opened its hinges by up to 2.5 mm (1 x 4) and 3.5 mm (2 x 4)
+/// with 3 steps, and by 0.019 mm with these. The fold-and-release benchmarks never needed more than 3.
+const EXTRA_STEPS: usize = 12;
+/// Extra steps always allowed before [`EXTRA_STEPS`]'s convergence test applies.
+const CONVERGING_AFTER: usize = 3;
 
 /// What turns a hinge, applied inside the velocity solve: a passive spring `-k (theta - rest) - c omega`
 /// and an actuator's position motor of the same form, its torque clamped to `max_torque`. Solved
@@ -735,11 +741,17 @@ impl Projector {
         // A sheet swinging through flat leaves more than the linearisation can close in one step; there
         // the matrix is rebuilt where the tiles now are, and stepped again. (Further steps with the same
         // factorisation, a chord method, stalled at once.)
-        for _ in 0..EXTRA_STEPS {
+        for step in 0..EXTRA_STEPS {
             if gap <= GAP_TOLERANCE_M || !self.factorise(bodies, tile_body, false) {
                 break;
             }
+            let before = gap;
             gap = self.close_gaps(bodies, tile_body, None);
+            // Past the first few, only while the steps converge: on a start no motion can close they
+            // would all be spent for nothing.
+            if step + 1 >= CONVERGING_AFTER && gap > 0.9 * before {
+                break;
+            }
         }
         true
     }

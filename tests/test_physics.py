@@ -416,6 +416,24 @@ def test_a_poked_144_tile_sheet_keeps_its_hinges_closed() -> None:
     assert worst < 0.1e-3
 
 
+def test_a_144_tile_sheet_dropped_on_the_ground_comes_to_rest_on_it() -> None:
+    # Projected joints, at their defaults. Before the ground met the tiles' gravity in rapier's solve, and
+    # sunk corners became rows of the projection, 60 tiles ended 8 mm under the ground in a three-frame
+    # bouncing cycle of about 2 mJ.
+    pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))
+    sim = origami.Simulation(pat, anchors=[], ground_z_m=-0.05, initial_angles=np.zeros(pat.n_hinges))
+    assert sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(pat.n_hinges, 1e-4), rest=np.zeros(pat.n_hinges))
+    lowest = np.inf
+    for _ in range(60):
+        sim.step(1)
+        lowest = min(lowest, float(sim.tile_poses()[:, 2, 3].min()) + 0.05)
+    assert lowest > 0.0  # no tile's mid-plane under the ground, even at the impact
+    height = sim.tile_poses()[:, 2, 3] + 0.05
+    np.testing.assert_allclose(height, 0.00075, atol=0.05e-3)  # resting, half a thickness up
+    assert sim.energy()["kinetic"] < 1e-9
+
+
 def test_soft_miura_stays_closed_at_16_substeps() -> None:
     demo = example("fold_release")
     at_16 = demo.run("miura_4x4", seconds=10.0, stiffness=1e-4, substeps=16)

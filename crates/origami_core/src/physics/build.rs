@@ -9,7 +9,8 @@ use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
 use super::loop_closure::{LoopClosure, LoopHinge};
 use super::projection;
 use super::{
-    pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings, Simulation,
+    from_glam, pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings,
+    Simulation,
 };
 use crate::kinematics::Kinematics;
 use crate::math::{newell_normal, Mat3, Rigid, Vec3};
@@ -299,6 +300,8 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     let mut tile_body = Vec::with_capacity(n_tiles);
     let mut tile_centroid = Vec::with_capacity(n_tiles);
     let mut extent_sum = 0.0;
+    // Each tile's collider corners in its body frame, for the projection's ground rows.
+    let mut tile_hull: Vec<Vec<Vec3>> = vec![Vec::new(); n_tiles];
     #[allow(clippy::needless_range_loop)] // tile indexes several parallel tables
     for tile in 0..n_tiles {
         let verts = &pattern.tile_vertices()[tile];
@@ -333,6 +336,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
                 &centroid,
                 &settings,
             );
+            tile_hull[tile].extend(points.iter().map(|&p| from_glam(p)));
             let builder = ColliderBuilder::convex_hull(&points).ok_or_else(|| PhysicsError::Geometry {
                 tile,
                 reason: format!("face {} gives no convex hull", piece.face),
@@ -598,13 +602,18 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         let tiles: Vec<[usize; 2]> = sim.hinges.iter().map(|h| h.tiles).collect();
         let points: Vec<[[Vec3; 2]; 2]> = sim.hinges.iter().map(HingeJoint::axis_points).collect();
         let axes: Vec<Vec3> = sim.hinges.iter().map(|h| h.axis).collect();
+        let sheet = projection::Sheet {
+            tile_body: &sim.tile_body,
+            tile_extent: &sim.tile_extent_m,
+            tile_hull: &tile_hull,
+            hinge_tiles: &tiles,
+            hinge_points: &points,
+            hinge_axes: &axes,
+        };
         sim.projector = projection::Projector::new(
             &sim.bodies,
-            &sim.tile_body,
-            &tiles,
-            &points,
-            &axes,
-            &sim.tile_extent_m,
+            &sheet,
+            sim.settings.ground_z_m,
             Vec3::from(sim.settings.gravity),
         )
         .map_err(|reason| bad("joint_mode", "projected", reason))?;

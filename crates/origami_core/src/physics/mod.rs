@@ -908,8 +908,9 @@ impl Simulation {
                 tip.drive(alpha, dt, &self.settings, &mut self.bodies);
             }
             self.arm_rows();
-            // With projected joints, gravity is part of the projection's velocity update.
-            let gravity = if self.projector.is_some() {
+            // With projected joints, gravity is part of the projection's velocity update, but for the
+            // tiles near the ground (`hand_gravity`).
+            let gravity = if self.projector.is_some() && !self.hand_gravity() {
                 Vector::ZERO
             } else {
                 Vector::from(self.settings.gravity)
@@ -1167,6 +1168,33 @@ impl Simulation {
                 self.hinges[h].limit_armed = armed;
             }
         }
+    }
+
+    /// With projected joints and a ground, gives rapier the gravity of the tiles within [`ROW_REACH_M`] of
+    /// the ground (by their bodies' gravity scale) and the projection that of the others; `false` when there
+    /// is no ground. A tile resting on the ground must meet gravity in the same solve as its contact: added
+    /// after it, in the projection, every frame left it falling at `g dt` into the next contact solve, which
+    /// bounced it (a 144-tile sheet on the ground never came to rest: a three-frame cycle of 2 mJ with tiles
+    /// 8 mm under the ground).
+    fn hand_gravity(&mut self) -> bool {
+        let Some(z) = self.settings.ground_z_m else {
+            return false;
+        };
+        let mut near = vec![false; self.tile_body.len()];
+        for (tile, &b) in self.tile_body.iter().enumerate() {
+            let Some(rb) = self.bodies.get_mut(b) else {
+                continue;
+            };
+            near[tile] = rb.is_dynamic() && rb.translation().z - z < ROW_REACH_M + self.tile_extent_m[tile];
+            let scale = if near[tile] { 1.0 } else { 0.0 };
+            if rb.gravity_scale() != scale {
+                rb.set_gravity_scale(scale, false);
+            }
+        }
+        if let Some(projector) = &mut self.projector {
+            projector.set_rapier_gravity(&near);
+        }
+        true
     }
 
     /// With projected joints, every fingertip's contacts with tiles, at the poses rapier's substep has just

@@ -2,11 +2,13 @@
 //!
 //! rapier solves impulse joints by projected Gauss-Seidel, which converges slowly where a few hinges carry
 //! a large hanging sheet: its loops open by millimetres, and its multibody is far too slow at that size.
-//! In this mode rapier steps without gravity, and its hinge joints are velocity-only rows with no motor
+//! In this mode rapier steps without gravity (but for tiles near the ground, `Simulation::hand_gravity`),
+//! and its hinge joints are velocity-only rows with no motor
 //! (they couple the tiles a contact pushes, keep their limit rows, and keep hinged tiles from colliding),
 //! solved only in a sheet that a contact may push and on hinges near a limit (`Simulation::arm_rows`).
 //! After every rapier substep this module makes the velocity update (holding the fingertips' contacts in
-//! it, [`Projector::hold_contacts`]), then moves the tiles back onto all hinge constraints, with one sparse Cholesky factorisation (faer) per substep of the tiles'
+//! it, [`Projector::hold_contacts`]), then moves the tiles back onto all hinge constraints (and sunk
+//! corners out of the ground, [`Projector::ground_rows`]), with one sparse Cholesky factorisation (faer) per substep of the tiles'
 //! mass-weighted normal equations
 //!
 //! `(M + J^T J / mu + W) dx = b`,
@@ -120,6 +122,10 @@ pub(super) struct ContactRow {
     pub max_impulse: f64,
 }
 
+/// How deep a tile's collider corner must be below the ground, m, to become a row of the projection
+/// ([`Projector::ground_rows`]). Shallower contacts are rapier's: they are its resting contacts.
+const GROUND_DEPTH_M: f64 = 1.0e-4;
+
 /// Projected Gauss-Seidel sweeps over the contacts' small system (three unknowns per contact; a sweep
 /// costs nothing beside a factorisation).
 const CONTACT_SWEEPS: usize = 50;
@@ -154,8 +160,10 @@ pub(super) struct Projector {
     drives: Vec<HingeDrive>,
     drive_weight: Vec<f64>,
     drive_impulse: Vec<f64>,
-    /// Gravity, m/s^2, applied here rather than by rapier (see [`Projector::project`]).
+    /// Gravity, m/s^2, applied here rather than by rapier (see [`Projector::project`]), except to the
+    /// blocks rapier gives it to this substep (`by_rapier`, [`Projector::set_rapier_gravity`]).
     gravity: Vector3<f64>,
+    by_rapier: Vec<bool>,
     penalty: f64,
     /// Lower triangle of the matrix, compressed by columns; its values are rebuilt every substep.
     col_ptr: Vec<usize>,
@@ -172,6 +180,11 @@ pub(super) struct Projector {
     rotation: Vec<Matrix3<f64>>,
     /// Per block, the farthest corner of its tile from its centroid, m (for the step bound).
     extent: Vec<f64>,
+    /// Per block, its collider's corners in the tile's body frame; the ground's height, m, if any; and this
+    /// substep's ground rows: (block, corner in the body frame).
+    hull: Vec<Vec<Vector3<f64>>>,
+    ground_z: Option<f64>,
+    ground_rows: Vec<(usize, Vector3<f64>)>,
     /// A position step's start poses and solution, kept between calls so the hot path does not allocate.
     start: Vec<Pose>,
     step: Vec<f64>,
@@ -219,24 +232,43 @@ fn point_pair_normal(r: &[Vector3<f64>; 2], s: &[Vector3<f64>; 2]) -> Matrix6<f6
     m
 }
 
+/// The sheet a projector is built for: its tiles and hinges.
+pub(super) struct Sheet<'a> {
+    /// Per tile: its body, the farthest corner of its polygon from its centroid (m), and its collider's
+    /// corners in its body frame.
+    pub tile_body: &'a [RigidBodyHandle],
+    pub tile_extent: &'a [f64],
+    pub tile_hull: &'a [Vec<Vector3<f64>>],
+    /// Per hinge: its tile pair, its axis end points (`[k] = [in tile 0's frame, in tile 1's frame]`) and
+    /// its axis in tile 0's frame.
+    pub hinge_tiles: &'a [[usize; 2]],
+    pub hinge_points: &'a [[[Vector3<f64>; 2]; 2]],
+    pub hinge_axes: &'a [Vector3<f64>],
+}
+
 impl Projector {
-    /// Builds the projector of the hinges `hinge_tiles[h]` (tile pair) whose axis end points are
-    /// `hinge_points[h][k] = [in tile 0's frame, in tile 1's frame]`; `tile_body` maps tiles to bodies.
-    /// `Ok(None)` when no hinge joins a dynamic tile; `Err` (a reason) if faer cannot analyse the pattern.
+    /// Builds the projector of `sheet`'s hinges, with the ground at `ground_z` (m) if any. `Ok(None)` when
+    /// no hinge joins a dynamic tile; `Err` (a reason) if faer cannot analyse the pattern.
     pub(super) fn new(
         bodies: &RigidBodySet,
-        tile_body: &[RigidBodyHandle],
-        hinge_tiles: &[[usize; 2]],
-        hinge_points: &[[[Vector3<f64>; 2]; 2]],
-        hinge_axes: &[Vector3<f64>],
-        tile_extent: &[f64],
+        sheet: &Sheet,
+        ground_z: Option<f64>,
         gravity: Vector3<f64>,
     ) -> Result<Option<Self>, &'static str> {
+        let Sheet {
+            tile_body,
+            tile_extent,
+            tile_hull,
+            hinge_tiles,
+            hinge_points,
+            hinge_axes,
+        } = *sheet;
         let mut block_of_tile = vec![None; tile_body.len()];
         let mut block_tile = Vec::new();
         let mut mass = Vec::new();
         let mut local_inertia = Vec::new();
         let mut extent = Vec::new();
+        let mut hull = Vec::new();
         for (tile, &b) in tile_body.iter().enumerate() {
             let rb = &bodies[b];
             if rb.is_dynamic() {
@@ -246,6 +278,7 @@ impl Projector {
                 mass.push(props.mass());
                 local_inertia.push(mat3_from_glam(&props.reconstruct_inertia_matrix()));
                 extent.push(tile_extent[tile]);
+                hull.push(tile_hull[tile].clone());
             }
         }
         let n_blocks = block_tile.len();
@@ -308,6 +341,7 @@ impl Projector {
         let n_hinges = hinges.len();
         Ok(Some(Self {
             gravity,
+            by_rapier: vec![false; n_blocks],
             drives: vec![HingeDrive::default(); hinge_tiles.len()],
             drive_weight: vec![0.0; n_hinges],
             drive_impulse: vec![0.0; n_hinges],
@@ -328,6 +362,9 @@ impl Projector {
             com: vec![Vector3::zeros(); n_blocks],
             rotation: vec![Matrix3::identity(); n_blocks],
             extent,
+            hull,
+            ground_z,
+            ground_rows: Vec::new(),
             start: Vec::with_capacity(n_blocks),
             step: vec![0.0; n],
             contacts: Vec::new(),
@@ -399,6 +436,11 @@ impl Projector {
                 let (hi_b, lo_b, rh, rl) = if a > b { (a, b, ra, rb) } else { (b, a, rb, ra) };
                 self.add_block(hi_b, lo_b, h.off_rank, &(point_pair_normal(rh, rl) * -pen));
             }
+        }
+        for i in 0..self.ground_rows.len() {
+            let (b, corner) = self.ground_rows[i];
+            let g = self.ground_jacobian(b, &corner, bodies, tile_body);
+            self.add_block(b, b, None, &(g * g.transpose() * pen));
         }
         if drives {
             for hi in 0..self.hinges.len() {
@@ -475,12 +517,36 @@ impl Projector {
                 }
             }
         }
+        // The ground rows: hold a sunk corner's vertical velocity at zero, and lift it out by its depth.
+        for i in 0..self.ground_rows.len() {
+            let (b, corner) = self.ground_rows[i];
+            let (p, depth) = self.ground_depth(b, &corner, bodies, tile_body);
+            if depth <= 0.0 {
+                continue; // lifted out by an earlier step of this substep
+            }
+            let wanted = if velocity {
+                -from_glam(bodies[tile_body[self.block_tile[b]]].velocity_at_point(to_glam(&p))).z
+            } else {
+                worst = worst.max(depth);
+                depth
+            };
+            let g = self.ground_jacobian(b, &corner, bodies, tile_body) * (wanted * self.penalty);
+            let n = self.step.len();
+            let offset = if velocity { 0 } else { n };
+            for r in 0..6 {
+                self.rhs[offset + 6 * b + r] += g[r];
+            }
+        }
         worst
     }
 
     /// The worst gap between a hinge's end points as its two tiles place them, m.
     fn worst_gap(&self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> f64 {
-        let mut worst = 0.0_f64;
+        let mut worst = self
+            .ground_rows
+            .iter()
+            .map(|(b, corner)| self.ground_depth(*b, corner, bodies, tile_body).1)
+            .fold(0.0_f64, f64::max);
         for h in &self.hinges {
             for k in 0..2 {
                 let p = [0, 1].map(|s| Self::world_point(bodies, tile_body, h, k, s));
@@ -493,6 +559,67 @@ impl Projector {
     /// Hinge `h`'s axis in the world, as tile 0 carries it.
     fn hinge_axis(&self, h: &Hinge, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) -> Vector3<f64> {
         from_glam(bodies[tile_body[h.tiles[0]]].rotation() * to_glam(&h.axis))
+    }
+
+    /// Finds this substep's ground rows: every collider corner more than [`GROUND_DEPTH_M`] below the
+    /// ground. rapier's contacts push a sunk tile out only locally, and its hinges, held here, pulled it
+    /// back: a 144-tile sheet dropped 5 cm onto the ground ended with 60 tiles 8 mm under it. As rows of
+    /// the projection, the whole sheet moves to lift them, in the position step, and they cannot sink
+    /// further in the velocity update.
+    fn ground_rows(&mut self, bodies: &RigidBodySet, tile_body: &[RigidBodyHandle]) {
+        self.ground_rows.clear();
+        let Some(z) = self.ground_z else {
+            return;
+        };
+        for (b, &tile) in self.block_tile.iter().enumerate() {
+            let pose = bodies[tile_body[tile]].position();
+            for corner in &self.hull[b] {
+                if z - pose.transform_point(to_glam(corner)).z > GROUND_DEPTH_M {
+                    self.ground_rows.push((b, *corner));
+                }
+            }
+        }
+    }
+
+    /// A ground row's corner in the world, and its depth below the ground, m (negative above it).
+    fn ground_depth(
+        &self,
+        b: usize,
+        corner: &Vector3<f64>,
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+    ) -> (Vector3<f64>, f64) {
+        let p = from_glam(
+            bodies[tile_body[self.block_tile[b]]]
+                .position()
+                .transform_point(to_glam(corner)),
+        );
+        (p, self.ground_z.unwrap_or(f64::NEG_INFINITY) - p.z)
+    }
+
+    /// A ground row's Jacobian on its block: the corner's vertical velocity, `[e_z; r x e_z]`.
+    fn ground_jacobian(
+        &self,
+        b: usize,
+        corner: &Vector3<f64>,
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+    ) -> Vector6<f64> {
+        let (p, _) = self.ground_depth(b, corner, bodies, tile_body);
+        let r = p - self.com[b];
+        let up = Vector3::z();
+        let mut g = Vector6::zeros();
+        g.fixed_rows_mut::<3>(0).copy_from(&up);
+        g.fixed_rows_mut::<3>(3).copy_from(&r.cross(&up));
+        g
+    }
+
+    /// Which tiles rapier gives gravity to this substep (`on_tile[tile]`), so that this velocity update
+    /// leaves it out for them.
+    pub(super) fn set_rapier_gravity(&mut self, on_tile: &[bool]) {
+        for (k, &tile) in self.block_tile.iter().enumerate() {
+            self.by_rapier[k] = on_tile[tile];
+        }
     }
 
     /// Sets this substep's fingertip contacts (before [`Projector::project`]).
@@ -709,6 +836,7 @@ impl Projector {
         dt: f64,
     ) -> bool {
         self.linearise_drives(bodies, tile_body, angle_of, dt);
+        self.ground_rows(bodies, tile_body);
         if !self.factorise(bodies, tile_body, true) {
             return false;
         }
@@ -721,6 +849,9 @@ impl Projector {
             if i == 0 {
                 self.add_drive_rhs(bodies, tile_body);
                 for k in 0..self.block_tile.len() {
+                    if self.by_rapier[k] {
+                        continue;
+                    }
                     for r in 0..3 {
                         self.rhs[6 * k + r] += dt * self.mass[k] * self.gravity[r];
                     }

@@ -182,9 +182,9 @@ impl JointMode {
 }
 
 /// Above this many tiles, [`JointMode::Auto`] uses projected joints. Below it the multibody passes small
-/// demos that projected joints fail: with every pattern projected, nine physics tests fail (the release
-/// drag, the tetrahedron's closed seam, the dual module, the poked ten-minute run, passive energy, the
-/// joint modes' agreement, the fast hand, the ground, and the fingertip demo's 90 +- 5 deg, which the
+/// demos that projected joints fail: with every pattern projected, eight physics tests fail (the
+/// tetrahedron's closed seam, the dual module, the poked ten-minute run, passive energy, the joint modes'
+/// agreement, the fast hand, free fall at exactly `g t`, and the fingertip demo's 90 +- 5 deg, which the
 /// projected corner passes at 98.2 deg by following the fingertip). Above it the multibody's dense loop
 /// closure falls below real time (Miura sheets at its defaults: 64 tiles 1.2x, 96 tiles 0.6x, 128 tiles
 /// 0.2x; projected joints 22x, 23x and 10x). Numbers: `docs/physics.md`.

@@ -246,6 +246,14 @@ pub(super) struct Sheet<'a> {
     pub hinge_axes: &'a [Vector3<f64>],
 }
 
+/// Adds `d` (6: linear, then angular velocity) to a body's velocities.
+fn add_velocity(rb: &mut RigidBody, d: &[f64]) {
+    let linvel = rb.linvel() + Vector::new(d[0], d[1], d[2]);
+    let angvel = rb.angvel() + Vector::new(d[3], d[4], d[5]);
+    rb.set_linvel(linvel, false);
+    rb.set_angvel(angvel, false);
+}
+
 impl Projector {
     /// Builds the projector of `sheet`'s hinges, with the ground at `ground_z` (m) if any. `Ok(None)` when
     /// no hinge joins a dynamic tile; `Err` (a reason) if faer cannot analyse the pattern.
@@ -606,12 +614,7 @@ impl Projector {
         tile_body: &[RigidBodyHandle],
     ) -> Vector6<f64> {
         let (p, _) = self.ground_depth(b, corner, bodies, tile_body);
-        let r = p - self.com[b];
-        let up = Vector3::z();
-        let mut g = Vector6::zeros();
-        g.fixed_rows_mut::<3>(0).copy_from(&up);
-        g.fixed_rows_mut::<3>(3).copy_from(&r.cross(&up));
-        g
+        point_jacobian(&p, &self.com[b]).transpose() * Vector3::z()
     }
 
     /// Which tiles rapier gives gravity to this substep (`on_tile[tile]`), so that this velocity update
@@ -664,15 +667,11 @@ impl Projector {
             let k = self.block_of_tile[row.tile].unwrap_or_default();
             let rb = &bodies[tile_body[row.tile]];
             let p = from_glam(rb.position().transform_point(to_glam(&row.local_point)));
-            let r = p - self.com[k];
             let v = from_glam(rb.velocity_at_point(to_glam(&p))) - row.tip_velocity;
             let [t1, t2] = crate::math::plane_basis(&row.normal);
             for (i, d) in [row.normal, t1, t2].into_iter().enumerate() {
-                let mut gk = Vector6::zeros();
-                gk.fixed_rows_mut::<3>(0).copy_from(&d);
-                gk.fixed_rows_mut::<3>(3).copy_from(&r.cross(&d));
                 block.push(k);
-                g.push(gk);
+                g.push(point_jacobian(&p, &self.com[k]).transpose() * d);
                 // The normal may approach by the gap's worth in one substep.
                 b.push(d.dot(&v) + if i == 0 { row.dist.max(0.0) / dt } else { 0.0 });
             }
@@ -731,11 +730,7 @@ impl Projector {
             if d == Vector6::zeros() {
                 continue;
             }
-            let rb = &mut bodies[tile_body[tile]];
-            let linvel = rb.linvel() + Vector::new(d[0], d[1], d[2]);
-            let angvel = rb.angvel() + Vector::new(d[3], d[4], d[5]);
-            rb.set_linvel(linvel, false);
-            rb.set_angvel(angvel, false);
+            add_velocity(&mut bodies[tile_body[tile]], d.as_slice());
         }
         for (c, (index, row)) in rows.iter().enumerate() {
             let [t1, t2] = crate::math::plane_basis(&row.normal);
@@ -859,12 +854,7 @@ impl Projector {
             }
             self.solve(true, i == 0 && gap_before > 0.0);
             for (k, &tile) in self.block_tile.iter().enumerate() {
-                let d = &self.rhs[6 * k..6 * k + 6];
-                let rb = &mut bodies[tile_body[tile]];
-                let linvel = rb.linvel() + Vector::new(d[0], d[1], d[2]);
-                let angvel = rb.angvel() + Vector::new(d[3], d[4], d[5]);
-                rb.set_linvel(linvel, false);
-                rb.set_angvel(angvel, false);
+                add_velocity(&mut bodies[tile_body[tile]], &self.rhs[6 * k..6 * k + 6]);
             }
         }
         self.hold_contacts(bodies, tile_body, dt);

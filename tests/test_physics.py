@@ -427,10 +427,54 @@ def test_a_144_tile_sheet_dropped_on_the_ground_comes_to_rest_on_it() -> None:
     lowest = np.inf
     for _ in range(60):
         sim.step(1)
-        lowest = min(lowest, float(sim.tile_poses()[:, 2, 3].min()) + 0.05)
-    assert lowest > 0.0  # no tile's mid-plane under the ground, even at the impact
-    height = sim.tile_poses()[:, 2, 3] + 0.05
-    np.testing.assert_allclose(height, 0.00075, atol=0.05e-3)  # resting, half a thickness up
+        lowest = min(lowest, corner_heights(sim, pat, -0.05).min())
+    assert lowest > 0.0  # no tile's mid-plane corner under the ground, even at the impact
+    # Resting, half a thickness up.
+    np.testing.assert_allclose(corner_heights(sim, pat, -0.05), 0.00075, atol=0.05e-3)
+    assert sim.energy()["kinetic"] < 1e-9
+
+
+def corner_heights(sim: origami.Simulation, pat: origami.Pattern, ground_z_m: float) -> np.ndarray:
+    """Every tile's mid-plane corners' heights above the ground, m (flat array)."""
+    return np.array([p[2] for d in vertex_positions(sim, pat) for p in d.values()]) - ground_z_m
+
+
+@pytest.mark.parametrize("press_m", [0.0005, 0.0025])
+def test_a_fingertip_pressing_a_sheet_on_the_ground_neither_sinks_it_nor_shakes_it(press_m: float) -> None:
+    # A 4 mm fingertip comes down on a 144-tile Miura lying on the ground, is driven `press_m` into its
+    # tile (the tile top is 4.5 mm below the fingertip's centre at first touch), held there for 2 s,
+    # dragged 3 cm across the sheet and lifted away; twice. Projected joints, at their defaults. With
+    # rapier's hinge rows solved for a sheet on the ground, and its contacts warm-started while they
+    # were, the sheet went unstable: mid-plane corners 11-72 mm under the ground, loops open by 2.8-4.2
+    # mm, and the fingertip lost the sheet for a third of the frames.
+    pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))
+    ground = -0.001
+    sim = origami.Simulation(pat, anchors=[], ground_z_m=ground, initial_angles=np.zeros(pat.n_hinges))
+    assert sim.joint_mode == "projected"
+    sim.set_hinge_springs(stiffness=np.full(pat.n_hinges, 1e-4), rest=np.zeros(pat.n_hinges))
+    lo, hi = pat.vertices.min(axis=0), pat.vertices.max(axis=0)
+    top, low = 0.03, ground + 0.0015 + 0.004 - press_m
+    path: list[list[float]] = []
+    for at in [[0.3, 0.4], [0.6, 0.5]]:
+        a = lo[:2] + np.array(at) * (hi[:2] - lo[:2])
+        b = a + np.array([0.03, 0.015])
+        path += [[*a, top + (low - top) * s / 10] for s in range(11)] + [[*a, low]] * 60
+        path += [[*(a + (b - a) * s / 60), low] for s in range(61)]
+        path += [[*b, low + (top - low) * s / 10] for s in range(11)] + [[*b, top]] * 30
+    tip = sim.add_fingertip(path[0], 0.004)
+    gap, lowest, touched = 0.0, np.inf, 0
+    for p in path:
+        sim.move_fingertip(tip, p)
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+        lowest = min(lowest, corner_heights(sim, pat, ground).min())
+        touched += len(sim.fingertip_contacts(tip)["tile"]) > 0
+    assert touched > 200  # through most of the holds and drags (242 frames)
+    assert gap < 0.1e-3
+    assert lowest > 0.0
+    # Back at rest, flat, half a thickness up.
+    assert np.degrees(np.abs(sim.hinge_angles()).max()) < 0.5
+    np.testing.assert_allclose(corner_heights(sim, pat, ground), 0.00075, atol=0.05e-3)
     assert sim.energy()["kinetic"] < 1e-9
 
 

@@ -428,8 +428,9 @@ pub struct Simulation {
 /// the projection sees (what rapier's substep has left).
 const CONTACT_MARGIN_M: f64 = 0.002;
 
-/// How near a fingertip's sweep or the ground must come to a tile's polygon's bounding sphere, m, for
-/// rapier to solve its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
+/// How near a fingertip's sweep must come to a tile's polygon's bounding sphere, m, for rapier to solve
+/// its sheet's hinge rows ([`Simulation::arm_rows`]), and the ground, for rapier to give the tile its
+/// gravity ([`Simulation::hand_gravity`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
 
 /// The distance from `p` to the segment from `a` to `b`, m.
@@ -1253,16 +1254,38 @@ impl Simulation {
     /// left after the release by the position step's bound (`projection::MAX_STEP_PER_GAP`); at the bound
     /// of 100, 0.0195 mm, and 0.10 deg.
     ///
-    /// A sheet counts as touched when the last substep left a contact within rapier's prediction distance
-    /// on any of its tiles, when a fingertip's sweep to its input for this frame comes within
-    /// [`ROW_REACH_M`] of a tile's bounding sphere, or when a tile is that close to the ground.
+    /// A sheet counts as touched when the last substep left a contact with a fingertip or another tile
+    /// within rapier's prediction distance on any of its tiles, or when a fingertip's sweep to its input
+    /// for this frame comes within [`ROW_REACH_M`] of a tile's bounding sphere. The ground does not count:
+    /// the projection holds a sheet on it (`Projector::ground_rows`), and a flat sheet lying there with
+    /// its rows on was not stable (below).
+    ///
+    /// While any rows are on, rapier's contacts start each substep from zero instead of from the last
+    /// substep's impulses. The rows do not carry their impulses over (switching `warmstart_joints` off
+    /// changed no bit of the runs below), and the hinges' real impulses are the projection's, which rapier
+    /// never sees; so a warm-started contact impulse that the rows balanced one substep landed the next on
+    /// the light tile it touches before the four iterations could hand it on, and threw that tile by up to
+    /// 8 mm in one substep, which the position step then had to close. A 144-tile Miura (1e-4 N m/rad
+    /// springs) lying on the ground and pressed by a fingertip went unstable with its rows on: tile
+    /// mid-planes went up to 33 mm under the ground (1 mm press) and its loops opened by 2.9 mm; a fingertip
+    /// held on it for 2 s and dragged 3 cm opened them by 0.4-0.5 mm. Without the ground's rows and with
+    /// cold contacts while rows are on, 0.001-0.009 mm, no mid-plane under the ground, and the sheet comes
+    /// back to rest flat (`docs/physics.md`, "The ground and rapier's hinge rows"). Without either change
+    /// alone it still failed. Where no rows are on, contacts warm-start as usual: a resting sheet needs it
+    /// (cold, a sheet on the ground kept its edge column lifted by 1.3 deg).
     fn arm_rows(&mut self) {
         if self.projector.is_none() {
             return;
         }
         let mut touched = vec![false; self.component_root.len()];
         for pair in self.narrow_phase.contact_pairs() {
-            if !pair.has_any_active_contact() {
+            let grounded = [pair.collider1, pair.collider2].iter().any(|&c| {
+                self.colliders[c]
+                    .collision_groups()
+                    .memberships
+                    .contains(fingertip::GROUND_GROUP)
+            });
+            if grounded || !pair.has_any_active_contact() {
                 continue;
             }
             for c in [pair.collider1, pair.collider2] {
@@ -1283,11 +1306,9 @@ impl Simulation {
             }
             let centre = self.bodies[b].translation();
             let reach = ROW_REACH_M + self.tile_extent_m[tile];
-            let near_tip = sweeps
+            touched[c] = sweeps
                 .iter()
                 .any(|&(from, to, radius)| distance_to_segment(centre, from, to) < reach + radius);
-            let near_ground = self.settings.ground_z_m.is_some_and(|z| centre.z - z < reach);
-            touched[c] = near_tip || near_ground;
         }
         for h in 0..self.hinges.len() {
             let hinge = &self.hinges[h];
@@ -1302,6 +1323,8 @@ impl Simulation {
                 }
             }
         }
+        let any_rows = self.hinges.iter().any(|h| h.rows_on);
+        self.params.warmstart_coefficient = if any_rows { 0.0 } else { 1.0 };
     }
 
     /// Commanded torques, as equal and opposite user torques on the hinge's two tiles.

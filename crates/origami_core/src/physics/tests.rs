@@ -412,7 +412,8 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
     sim.move_fingertip(tip, [x, y, -0.5]).unwrap();
     sim.step(3).unwrap();
     assert_eq!(rows_on(&sim), 0, "the fingertip has gone");
-    // A sheet lying on the ground keeps them.
+    // A sheet lying on the ground needs none (the projection holds it there), and its contacts
+    // warm-start; with a fingertip near, the rows are on and the contacts start cold.
     let mut grounded = Simulation::new(
         &pat,
         Settings {
@@ -422,5 +423,14 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
     )
     .unwrap();
     grounded.step(1).unwrap();
-    assert_eq!(rows_on(&grounded), pat.n_hinges(), "on the ground");
+    assert_eq!(rows_on(&grounded), 0, "on the ground");
+    assert_eq!(grounded.params.warmstart_coefficient, 1.0);
+    grounded.add_fingertip([x, y, 0.008], 0.004).unwrap();
+    grounded.step(1).unwrap();
+    assert_eq!(
+        rows_on(&grounded),
+        pat.n_hinges(),
+        "a fingertip on the ground's sheet"
+    );
+    assert_eq!(grounded.params.warmstart_coefficient, 0.0);
 }

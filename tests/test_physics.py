@@ -434,6 +434,29 @@ def test_a_144_tile_sheet_dropped_on_the_ground_comes_to_rest_on_it() -> None:
     assert sim.energy()["kinetic"] < 1e-9
 
 
+@pytest.mark.parametrize("clearance_m", [0.002, 0.008])
+def test_a_sheet_hanging_just_above_the_ground_hangs_as_without_it(clearance_m: float) -> None:
+    # A 144-tile Miura hangs from its root tile on 0.01 N m/rad springs, and a ground is put `clearance_m`
+    # under its lowest tile. Nothing touches the ground, so nothing may change. When rapier gave gravity
+    # to every tile within 1 cm (plus its size) of the ground, those tiles fell g dt^2 (11 mm) a substep
+    # ahead of the rest: hinges opened by 16 mm and flipped over.
+    pat = origami.Pattern.from_fold(miura_ori(12, 12, fold_deg=0.0))
+    free = origami.Simulation(pat, initial_angles=np.zeros(pat.n_hinges))
+    assert free.joint_mode == "projected"
+    free.set_hinge_springs(stiffness=np.full(pat.n_hinges, 0.01), rest=np.zeros(pat.n_hinges))
+    free.step(150)
+    hanging = free.hinge_angles()
+    ground = float(corner_heights(free, pat, 0.0).min()) - 0.00075 - clearance_m
+    sim = origami.Simulation(pat, initial_angles=hanging, ground_z_m=ground)
+    sim.set_hinge_springs(stiffness=np.full(pat.n_hinges, 0.01), rest=np.zeros(pat.n_hinges))
+    gap = 0.0
+    for _ in range(60):
+        sim.step(1)
+        gap = max(gap, float(sim.closure_errors()[:, 0].max()))
+    assert gap < 0.1e-3
+    np.testing.assert_allclose(sim.hinge_angles(), hanging, atol=np.radians(0.1))
+
+
 def corner_heights(sim: origami.Simulation, pat: origami.Pattern, ground_z_m: float) -> np.ndarray:
     """Every tile's mid-plane corners' heights above the ground, m (flat array)."""
     return np.array([p[2] for d in vertex_positions(sim, pat) for p in d.values()]) - ground_z_m

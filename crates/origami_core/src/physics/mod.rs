@@ -428,9 +428,12 @@ pub struct Simulation {
 /// the projection sees (what rapier's substep has left).
 const CONTACT_MARGIN_M: f64 = 0.002;
 
+/// How near the ground a tile's collider must come, m, for rapier to give it gravity with projected joints
+/// ([`Simulation::hand_gravity`]): a third of a tile's thickness.
+const GROUND_GRAVITY_M: f64 = 5.0e-4;
+
 /// How near a fingertip's sweep must come to a tile's polygon's bounding sphere, m, for rapier to solve
-/// its sheet's hinge rows ([`Simulation::arm_rows`]), and the ground, for rapier to give the tile its
-/// gravity ([`Simulation::hand_gravity`]); more than any tile's thickness.
+/// its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
 
 /// The distance from `p` to the segment from `a` to `b`, m.
@@ -1171,22 +1174,33 @@ impl Simulation {
         }
     }
 
-    /// With projected joints and a ground, gives rapier the gravity of the tiles within [`ROW_REACH_M`] of
-    /// the ground (by their bodies' gravity scale) and the projection that of the others; `false` when there
-    /// is no ground. A tile resting on the ground must meet gravity in the same solve as its contact: added
-    /// after it, in the projection, every frame left it falling at `g dt` into the next contact solve, which
-    /// bounced it (a 144-tile sheet on the ground never came to rest: a three-frame cycle of 2 mJ with tiles
-    /// 8 mm under the ground).
+    /// With projected joints and a ground, gives rapier the gravity of the tiles whose collider reaches
+    /// within [`GROUND_GRAVITY_M`] of the ground (by their bodies' gravity scale) and the projection that
+    /// of the others; `false` when there is no ground. A tile resting on the ground must meet gravity in the
+    /// same solve as its contact: added after it, in the projection, every frame left it falling at `g dt`
+    /// into the next contact solve, which bounced it (a 144-tile sheet on the ground never came to rest: a
+    /// three-frame cycle of 2 mJ with tiles 8 mm under the ground). Only tiles that are on the ground,
+    /// because rapier moves a tile it gives gravity by `g dt^2` in its own step (11 mm at 1/30 s) and the
+    /// projection moves the others only from the next step: a hinge between the two kinds opens by that
+    /// much unless the ground holds the first. Given to every tile within 1 cm (plus its size) of the
+    /// ground, a 144-tile sheet hanging from its root 2-8 mm above the ground opened by 16 mm and flipped
+    /// hinges over; by the collider's reach, it hangs as it does with no ground.
     fn hand_gravity(&mut self) -> bool {
         let Some(z) = self.settings.ground_z_m else {
             return false;
         };
         let mut near = vec![false; self.tile_body.len()];
         for (tile, &b) in self.tile_body.iter().enumerate() {
+            let pose = *self.bodies[b].position();
+            let on_ground = self.bodies[b].colliders().iter().any(|&c| {
+                let collider = &self.colliders[c];
+                let local = collider.position_wrt_parent().copied().unwrap_or_default();
+                collider.shape().compute_aabb(&(pose * local)).mins.z - z < GROUND_GRAVITY_M
+            });
             let Some(rb) = self.bodies.get_mut(b) else {
                 continue;
             };
-            near[tile] = rb.is_dynamic() && rb.translation().z - z < ROW_REACH_M + self.tile_extent_m[tile];
+            near[tile] = rb.is_dynamic() && on_ground;
             let scale = if near[tile] { 1.0 } else { 0.0 };
             if rb.gravity_scale() != scale {
                 rb.set_gravity_scale(scale, false);
@@ -1279,12 +1293,9 @@ impl Simulation {
         }
         let mut touched = vec![false; self.component_root.len()];
         for pair in self.narrow_phase.contact_pairs() {
-            let grounded = [pair.collider1, pair.collider2].iter().any(|&c| {
-                self.colliders[c]
-                    .collision_groups()
-                    .memberships
-                    .contains(fingertip::GROUND_GROUP)
-            });
+            let grounded = [pair.collider1, pair.collider2]
+                .iter()
+                .any(|&c| self.is_ground(c));
             if grounded || !pair.has_any_active_contact() {
                 continue;
             }
@@ -1325,6 +1336,14 @@ impl Simulation {
         }
         let any_rows = self.hinges.iter().any(|h| h.rows_on);
         self.params.warmstart_coefficient = if any_rows { 0.0 } else { 1.0 };
+    }
+
+    /// Whether collider `c` is the ground plane's.
+    fn is_ground(&self, c: ColliderHandle) -> bool {
+        self.colliders[c]
+            .collision_groups()
+            .memberships
+            .contains(fingertip::GROUND_GROUP)
     }
 
     /// Commanded torques, as equal and opposite user torques on the hinge's two tiles.

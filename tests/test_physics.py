@@ -457,6 +457,32 @@ def test_a_sheet_hanging_just_above_the_ground_hangs_as_without_it(clearance_m: 
     np.testing.assert_allclose(sim.hinge_angles(), hanging, atol=np.radians(0.1))
 
 
+@pytest.mark.parametrize("joint_mode", ["multibody", "projected"])
+def test_a_folded_sheet_dropped_on_the_ground_lands_folded(joint_mode: str) -> None:
+    # A 64-tile Miura folded to 40 deg on 0.01 N m/rad springs resting there falls 5 mm onto the ground,
+    # tips over onto its lowest corners and comes to rest, still folded. With projected joints rapier's
+    # contact solve used to stop the tiles that met the ground one by one while their neighbours fell on,
+    # and the position step closing the gaps flattened the sheet in one frame.
+    pat = origami.Pattern.from_fold(miura_ori(8, 8, fold_deg=40.0))
+    folded = origami.Simulation(pat, anchors=[]).hinge_angles()
+    start = origami.Simulation(pat, anchors=[])
+    ground = float(corner_heights(start, pat, 0.0).min()) - 0.00075 - 0.005
+    sim = origami.Simulation(pat, anchors=[], ground_z_m=ground, joint_mode=joint_mode)
+    sim.set_hinge_springs(stiffness=np.full(pat.n_hinges, 0.01), rest=folded)
+    lowest = np.inf
+    for _ in range(45):
+        sim.step(1)
+        lowest = min(lowest, corner_heights(sim, pat, ground).min())
+    assert np.degrees(np.abs(sim.hinge_angles() - folded).max()) < 3.0
+    if joint_mode == "projected":
+        # At the impact mid-plane corners go at most a third of a thickness into the ground (0.17 mm
+        # measured; the multibody's go 2.9 mm in for two frames).
+        assert lowest > -0.5e-3
+    heights = corner_heights(sim, pat, ground)
+    assert heights.min() > 0.0 and heights.max() < 5e-3  # lying on its corners, 3.3 mm tall
+    assert sim.energy()["kinetic"] < 1e-6
+
+
 def corner_heights(sim: origami.Simulation, pat: origami.Pattern, ground_z_m: float) -> np.ndarray:
     """Every tile's mid-plane corners' heights above the ground, m (flat array)."""
     return np.array([p[2] for d in vertex_positions(sim, pat) for p in d.values()]) - ground_z_m

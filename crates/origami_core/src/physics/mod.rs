@@ -432,6 +432,10 @@ const CONTACT_MARGIN_M: f64 = 0.002;
 /// ([`Simulation::hand_gravity`]): a third of a tile's thickness.
 const GROUND_GRAVITY_M: f64 = 5.0e-4;
 
+/// The least `z` component of a tile's normal for it to lie flat on the ground ([`Simulation::hand_gravity`]):
+/// within 3 deg of flat.
+const FLAT_ON_GROUND_COS: f64 = 0.9986;
+
 /// How near a fingertip's sweep must come to a tile's polygon's bounding sphere, m, for rapier to solve
 /// its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
@@ -1174,17 +1178,22 @@ impl Simulation {
         }
     }
 
-    /// With projected joints and a ground, gives rapier the gravity of the tiles whose collider reaches
-    /// within [`GROUND_GRAVITY_M`] of the ground (by their bodies' gravity scale) and the projection that
-    /// of the others; `false` when there is no ground. A tile resting on the ground must meet gravity in the
-    /// same solve as its contact: added after it, in the projection, every frame left it falling at `g dt`
-    /// into the next contact solve, which bounced it (a 144-tile sheet on the ground never came to rest: a
-    /// three-frame cycle of 2 mJ with tiles 8 mm under the ground). Only tiles that are on the ground,
-    /// because rapier moves a tile it gives gravity by `g dt^2` in its own step (11 mm at 1/30 s) and the
-    /// projection moves the others only from the next step: a hinge between the two kinds opens by that
-    /// much unless the ground holds the first. Given to every tile within 1 cm (plus its size) of the
-    /// ground, a 144-tile sheet hanging from its root 2-8 mm above the ground opened by 16 mm and flipped
-    /// hinges over; by the collider's reach, it hangs as it does with no ground.
+    /// With projected joints and a ground, gives rapier the gravity of the tiles lying on the ground: their
+    /// collider reaches within [`GROUND_GRAVITY_M`] of it and they lie within 3 deg of flat (by their
+    /// bodies' gravity scale). The projection gives the others theirs; `false` when there is no ground.
+    ///
+    /// A tile resting on the ground must meet gravity in the same solve as its contact: added after it,
+    /// in the projection, every frame left it falling at `g dt` into the next contact solve, which bounced
+    /// it (a 144-tile sheet on the ground never came to rest: a three-frame cycle of 2 mJ with tiles 8 mm
+    /// under the ground). But rapier moves a tile it gives gravity by `g dt^2` in its own step (11 mm at
+    /// 1/30 s), and the projection moves the others only from the next step, so a hinge between the two
+    /// kinds opens by that much unless the ground holds the first tile whole:
+    /// - given to every tile within 1 cm (plus its size) of the ground, a 144-tile sheet hanging from its
+    ///   root 2-8 mm above the ground opened by 16 mm and flipped hinges over;
+    /// - given to a tile touching the ground on a corner or an edge, it swung the tile about them: a folded
+    ///   64-tile Miura landing on its corners flattened in one frame.
+    ///
+    /// Tiles coming down onto the ground are held by the projection instead (`Projector::hold_contacts`).
     fn hand_gravity(&mut self) -> bool {
         let Some(z) = self.settings.ground_z_m else {
             return false;
@@ -1197,10 +1206,11 @@ impl Simulation {
                 let local = collider.position_wrt_parent().copied().unwrap_or_default();
                 collider.shape().compute_aabb(&(pose * local)).mins.z - z < GROUND_GRAVITY_M
             });
+            let flat = (self.bodies[b].rotation() * Vector::Z).z.abs() > FLAT_ON_GROUND_COS;
             let Some(rb) = self.bodies.get_mut(b) else {
                 continue;
             };
-            near[tile] = rb.is_dynamic() && on_ground;
+            near[tile] = rb.is_dynamic() && on_ground && flat;
             let scale = if near[tile] { 1.0 } else { 0.0 };
             if rb.gravity_scale() != scale {
                 rb.set_gravity_scale(scale, false);

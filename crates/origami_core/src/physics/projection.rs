@@ -640,13 +640,18 @@ impl Projector {
             .map(|(row, j)| (row, *j))
     }
 
-    /// Holds the fingertips' contacts against the velocity update: the impulses `lambda` that keep each
-    /// contact point from approaching its fingertip faster than closes its gap in the substep `dt`,
-    /// pushing only (`0 <= lambda_n <= ` the fingertip's cap) and within the friction cone, applied
-    /// through the hinge-constrained compliance `A^-1` of this substep's factorisation. With `G` the
-    /// contacts' Jacobian (normal and two tangents each), the small system `G A^-1 G^T lambda + b` is
-    /// solved by projected Gauss-Seidel, and `dv = A^-1 G^T lambda`: the sheet and its springs answer the
-    /// fingertip as one body, as a multibody's contact solve would.
+    /// Holds the fingertips' contacts, and the ground's, against the velocity update: the impulses
+    /// `lambda` that keep each contact point from approaching its fingertip faster than closes its gap in
+    /// the substep `dt`, pushing only (`0 <= lambda_n <= ` the fingertip's cap) and within the friction
+    /// cone, and each tile corner that this velocity would carry into the ground from coming down further
+    /// than onto it; all applied through the hinge-constrained compliance `A^-1` of this substep's
+    /// factorisation. With `G` the contacts' Jacobian (normal and two tangents for a fingertip, the normal
+    /// for the ground), the small system `G A^-1 G^T lambda + b` is solved by projected Gauss-Seidel, and
+    /// `dv = A^-1 G^T lambda`: the sheet and its springs answer the fingertip, and the ground, as one body,
+    /// as a multibody's contact solve would. Without the ground's, rapier's next contact solve stopped the
+    /// tiles that met the ground one by one and let their neighbours fall on: a folded 64-tile Miura
+    /// dropped 5 mm onto the ground was left with 2.4 mm of hinge gap, and the position step closing it
+    /// flattened the sheet in one frame.
     fn hold_contacts(&mut self, bodies: &mut RigidBodySet, tile_body: &[RigidBodyHandle], dt: f64) {
         let rows: Vec<(usize, ContactRow)> = self
             .contacts
@@ -654,15 +659,10 @@ impl Projector {
             .enumerate()
             .filter_map(|(c, row)| self.block_of_tile[row.tile].map(|_| (c, *row)))
             .collect();
-        if rows.is_empty() {
-            return;
-        }
-        let n = self.step.len();
-        let m = 3 * rows.len();
         // Per unknown: its block, its Jacobian row on that block, and the relative velocity it starts at.
-        let mut block = Vec::with_capacity(m);
-        let mut g = Vec::with_capacity(m);
-        let mut b = Vec::with_capacity(m);
+        let mut block = Vec::new();
+        let mut g = Vec::new();
+        let mut b = Vec::new();
         for (_, row) in &rows {
             let k = self.block_of_tile[row.tile].unwrap_or_default();
             let rb = &bodies[tile_body[row.tile]];
@@ -676,6 +676,30 @@ impl Projector {
                 b.push(d.dot(&v) + if i == 0 { row.dist.max(0.0) / dt } else { 0.0 });
             }
         }
+        // The ground's: a corner that this velocity would carry more than GROUND_DEPTH_M into the ground in
+        // the next substep may come down only to it, pushed up without limit or friction.
+        let first_ground = block.len();
+        if let Some(z) = self.ground_z {
+            for (k, &tile) in self.block_tile.iter().enumerate() {
+                let rb = &bodies[tile_body[tile]];
+                for corner in &self.hull[k] {
+                    let p = from_glam(rb.position().transform_point(to_glam(corner)));
+                    let height = p.z - z;
+                    let vz = rb.velocity_at_point(to_glam(&p)).z;
+                    if height < -GROUND_DEPTH_M || height + dt * vz >= -GROUND_DEPTH_M {
+                        continue; // a row of the matrix already, or not reaching the ground
+                    }
+                    block.push(k);
+                    g.push(point_jacobian(&p, &self.com[k]).transpose() * Vector3::z());
+                    b.push(vz + height.max(0.0) / dt);
+                }
+            }
+        }
+        if block.is_empty() {
+            return;
+        }
+        let n = self.step.len();
+        let m = block.len();
         let mut y = vec![0.0; n * m];
         for (k, gk) in g.iter().enumerate() {
             y[k * n + 6 * block[k]..k * n + 6 * block[k] + 6].copy_from_slice(gk.as_slice());
@@ -717,6 +741,11 @@ impl Projector {
                 if tangential > limit {
                     lambda[k + 1] *= limit / tangential;
                     lambda[k + 2] *= limit / tangential;
+                }
+            }
+            for k in first_ground..m {
+                if delassus[k * m + k] > 0.0 {
+                    lambda[k] = (lambda[k] - residual(&lambda, k) / delassus[k * m + k]).max(0.0);
                 }
             }
         }

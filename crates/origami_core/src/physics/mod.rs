@@ -428,14 +428,6 @@ pub struct Simulation {
 /// the projection sees (what rapier's substep has left).
 const CONTACT_MARGIN_M: f64 = 0.002;
 
-/// How near the ground a tile's collider must come, m, for rapier to give it gravity with projected joints
-/// ([`Simulation::hand_gravity`]): a third of a tile's thickness.
-const GROUND_GRAVITY_M: f64 = 5.0e-4;
-
-/// The least `z` component of a tile's normal for it to lie flat on the ground ([`Simulation::hand_gravity`]):
-/// within 3 deg of flat.
-const FLAT_ON_GROUND_COS: f64 = 0.9986;
-
 /// How near a fingertip's sweep must come to a tile's polygon's bounding sphere, m, for rapier to solve
 /// its sheet's hinge rows ([`Simulation::arm_rows`]); more than any tile's thickness.
 const ROW_REACH_M: f64 = 0.01;
@@ -1178,9 +1170,9 @@ impl Simulation {
         }
     }
 
-    /// With projected joints and a ground, gives rapier the gravity of the tiles lying on the ground: their
-    /// collider reaches within [`GROUND_GRAVITY_M`] of it and they lie within 3 deg of flat (by their
-    /// bodies' gravity scale). The projection gives the others theirs; `false` when there is no ground.
+    /// With projected joints and a ground, gives rapier the gravity of the tiles lying on the ground
+    /// ([`Projector::lying_on_ground`]) by their bodies' gravity scale; the projection gives the others
+    /// theirs. `false` when there is no ground.
     ///
     /// A tile resting on the ground must meet gravity in the same solve as its contact: added after it,
     /// in the projection, every frame left it falling at `g dt` into the next contact solve, which bounced
@@ -1195,29 +1187,21 @@ impl Simulation {
     ///
     /// Tiles coming down onto the ground are held by the projection instead (`Projector::hold_contacts`).
     fn hand_gravity(&mut self) -> bool {
-        let Some(z) = self.settings.ground_z_m else {
+        let Some(projector) = &mut self.projector else {
             return false;
         };
-        let mut near = vec![false; self.tile_body.len()];
+        if self.settings.ground_z_m.is_none() {
+            return false;
+        }
+        let near = projector.lying_on_ground(&self.bodies, &self.tile_body);
         for (tile, &b) in self.tile_body.iter().enumerate() {
-            let pose = *self.bodies[b].position();
-            let on_ground = self.bodies[b].colliders().iter().any(|&c| {
-                let collider = &self.colliders[c];
-                let local = collider.position_wrt_parent().copied().unwrap_or_default();
-                collider.shape().compute_aabb(&(pose * local)).mins.z - z < GROUND_GRAVITY_M
-            });
-            let flat = (self.bodies[b].rotation() * Vector::Z).z.abs() > FLAT_ON_GROUND_COS;
             let Some(rb) = self.bodies.get_mut(b) else {
                 continue;
             };
-            near[tile] = rb.is_dynamic() && on_ground && flat;
             let scale = if near[tile] { 1.0 } else { 0.0 };
             if rb.gravity_scale() != scale {
                 rb.set_gravity_scale(scale, false);
             }
-        }
-        if let Some(projector) = &mut self.projector {
-            projector.set_rapier_gravity(&near);
         }
         true
     }
@@ -1294,7 +1278,7 @@ impl Simulation {
     /// mid-planes went up to 33 mm under the ground (1 mm press) and its loops opened by 2.9 mm; a fingertip
     /// held on it for 2 s and dragged 3 cm opened them by 0.4-0.5 mm. Without the ground's rows and with
     /// cold contacts while rows are on, 0.001-0.009 mm, no mid-plane under the ground, and the sheet comes
-    /// back to rest flat (`docs/physics.md`, "The ground and rapier's hinge rows"). Without either change
+    /// back to rest flat (`docs/physics.md`, "The ground, rapier's hinge rows and gravity"). Without either change
     /// alone it still failed. Where no rows are on, contacts warm-start as usual: a resting sheet needs it
     /// (cold, a sheet on the ground kept its edge column lifted by 1.3 deg).
     fn arm_rows(&mut self) {

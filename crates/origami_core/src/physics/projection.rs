@@ -126,6 +126,14 @@ pub(super) struct ContactRow {
 /// ([`Projector::ground_rows`]). Shallower contacts are rapier's: they are its resting contacts.
 const GROUND_DEPTH_M: f64 = 1.0e-4;
 
+/// How near the ground a tile's collider must come, m, for rapier to give it gravity
+/// ([`Projector::lying_on_ground`]): a third of a tile's thickness.
+const GROUND_GRAVITY_M: f64 = 5.0e-4;
+
+/// The least `z` component of a tile's normal for it to lie flat on the ground
+/// ([`Projector::lying_on_ground`]): within 3 deg of flat.
+const FLAT_ON_GROUND_COS: f64 = 0.9986;
+
 /// Projected Gauss-Seidel sweeps over the contacts' small system (three unknowns per contact; a sweep
 /// costs nothing beside a factorisation).
 const CONTACT_SWEEPS: usize = 50;
@@ -161,7 +169,7 @@ pub(super) struct Projector {
     drive_weight: Vec<f64>,
     drive_impulse: Vec<f64>,
     /// Gravity, m/s^2, applied here rather than by rapier (see [`Projector::project`]), except to the
-    /// blocks rapier gives it to this substep (`by_rapier`, [`Projector::set_rapier_gravity`]).
+    /// blocks rapier gives it to this substep (`by_rapier`, [`Projector::lying_on_ground`]).
     gravity: Vector3<f64>,
     by_rapier: Vec<bool>,
     penalty: f64,
@@ -617,12 +625,30 @@ impl Projector {
         point_jacobian(&p, &self.com[b]).transpose() * Vector3::z()
     }
 
-    /// Which tiles rapier gives gravity to this substep (`on_tile[tile]`), so that this velocity update
-    /// leaves it out for them.
-    pub(super) fn set_rapier_gravity(&mut self, on_tile: &[bool]) {
+    /// Per tile (of `tile_body`), whether it lies on the ground: a dynamic tile whose collider comes within
+    /// [`GROUND_GRAVITY_M`] of the ground, lying within 3 deg of flat. rapier gives these tiles gravity
+    /// this substep (`Simulation::hand_gravity`), so this velocity update leaves it out for them.
+    pub(super) fn lying_on_ground(
+        &mut self,
+        bodies: &RigidBodySet,
+        tile_body: &[RigidBodyHandle],
+    ) -> Vec<bool> {
+        let mut on_tile = vec![false; tile_body.len()];
+        let Some(z) = self.ground_z else {
+            self.by_rapier.iter_mut().for_each(|r| *r = false);
+            return on_tile;
+        };
         for (k, &tile) in self.block_tile.iter().enumerate() {
-            self.by_rapier[k] = on_tile[tile];
+            let pose = bodies[tile_body[tile]].position();
+            let lowest = self.hull[k]
+                .iter()
+                .map(|c| pose.transform_point(to_glam(c)).z)
+                .fold(f64::INFINITY, f64::min);
+            let flat = (pose.rotation * Vector::Z).z.abs() > FLAT_ON_GROUND_COS;
+            self.by_rapier[k] = lowest - z < GROUND_GRAVITY_M && flat;
+            on_tile[tile] = self.by_rapier[k];
         }
+        on_tile
     }
 
     /// Sets this substep's fingertip contacts (before [`Projector::project`]).

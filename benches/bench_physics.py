@@ -19,11 +19,16 @@ For each model (sheet16, dual_tetra, miura_16x16, miura_32x32) and with tile con
 - MuJoCo at its default build (8 substeps), and at the cheapest setting whose drift is no larger than ours
   (``equal_drift``), which is the comparison the issue asks for. When MuJoCo cannot reach our drift on the
   ladder, the row says so.
+- A pattern without loops (dual_tetra) drifts by nothing in either engine, so there the equal error is the
+  trajectory's (``mujoco_peer.equal_trajectory_error``): each engine's hinge angles, frame by frame,
+  against its own converged run (ours at 16 x 64 steps, MuJoCo at 512 substeps), by the mean over frames
+  and hinges; MuJoCo at the cheapest substep count whose error is no larger than ours.
 
-Differences that remain between the two builds: our loop hinges carry the 0.01 N m/rad spring too (MuJoCo's
-connect constraints cannot), our hinge damping is the pattern's, and where a pattern gives tile masses we
-use them (sheet16's 1850 kg/m^3 laminate) where the peer uses 1900 kg/m^3. All runs are one process, one
-core, on a shared machine: expect noise of tens of percent.
+Both builds give every hinge the peer's damping (1e-4 N m s/rad; ours through ``set_hinge_springs``).
+Differences that remain: our loop hinges carry the 0.01 N m/rad spring too (MuJoCo's connect constraints
+cannot), and where a pattern gives tile masses we use them (sheet16's 1850 kg/m^3 laminate, dual_tetra's
+1.08 g tiles) where the peer uses 1900 kg/m^3. All runs are one process, one core, on a shared machine:
+expect noise of tens of percent.
 """
 
 from __future__ import annotations
@@ -56,7 +61,7 @@ def ours(
     steps: tuple[int, int] | None = None,
 ) -> dict[str, Any]:
     """Our fold-and-release run; returns rtf, ms_per_frame, drift_mm_max, fold_error_deg, joint_mode,
-    error (or None)."""
+    error (or None), and angles (n_frames, H) rad after each frame."""
     h = pattern.n_hinges
     substeps, iterations = steps if steps else (None, None)
     sim = origami.Simulation(
@@ -67,9 +72,12 @@ def ours(
         substeps=substeps,
         solver_iterations=iterations,
     )
-    sim.set_hinge_springs(stiffness=np.full(h, STIFFNESS), rest=q_star)
+    sim.set_hinge_springs(
+        stiffness=np.full(h, STIFFNESS), rest=q_star, damping=np.full(h, mujoco_peer.DAMPING_NMS_PER_RAD)
+    )
     frames = round(duration_s * 30)
     wall, drift, error, fold = 0.0, 0.0, None, float("nan")
+    angles = np.full((frames, h), np.nan)
     for i in range(frames):
         if i == frames // 2:
             fold = float(np.degrees(np.abs(sim.hinge_angles() - q_star).max()))
@@ -81,6 +89,7 @@ def ours(
             error = str(e)
             break
         wall += time.perf_counter() - t0
+        angles[i] = sim.hinge_angles()
         e = sim.closure_errors()
         if len(e):
             drift = max(drift, float(e[:, 0].max()))
@@ -93,7 +102,12 @@ def ours(
         "fold_error_deg": fold,
         "joint_mode": sim.joint_mode if error is None else "?",
         "error": error,
+        "angles": angles,
     }
+
+
+#: Our converged run for `mujoco_peer.equal_trajectory_error`: substeps x iterations.
+REFERENCE_STEPS = (16, 64)
 
 
 def best_rung(models: list[str], joint_mode: str, steps: tuple[int, int] | None) -> None:
@@ -157,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{mujoco_peer.machine()}")
     header = (
         f"{'model':12s} {'contacts':8s} | {'ours RTF':>9s} {'drift mm':>9s} {'fold deg':>8s} {'mode':9s} | "
-        f"{'MJ default RTF':>14s} {'drift mm':>9s} | {'MJ equal-drift RTF':>18s} {'setting':>22s} | ratio"
+        f"{'MJ default RTF':>14s} {'drift mm':>9s} | {'MJ equal-error RTF':>18s} {'setting':>22s} | ratio"
     )
     print(header)
     for name in args.models:
@@ -173,15 +187,38 @@ def main(argv: list[str] | None = None) -> int:
                 steps=steps,
             )
             mj = mujoco_peer.run_fold_release(pattern, q_star, duration_s=duration, contacts=contacts)
-            target = max(mine["drift_mm_max"], 0.01)
-            eq = mujoco_peer.equal_drift(pattern, q_star, target, duration_s=duration, contacts=contacts)
+            trajectory = None
+            if origami.Kinematics(pattern).loop_hinges.size == 0:
+                ref = ours(
+                    pattern,
+                    q_star,
+                    duration_s=duration,
+                    contacts=contacts,
+                    joint_mode=args.joint_mode,
+                    steps=REFERENCE_STEPS,
+                )
+                mean, worst = mujoco_peer.trajectory_error_deg(mine["angles"], ref["angles"])
+                trajectory = {"error_mean_deg": mean, "error_worst_deg": worst}
+                eq = mujoco_peer.equal_trajectory_error(
+                    pattern, q_star, mean, duration_s=duration, contacts=contacts
+                )
+            else:
+                target = max(mine["drift_mm_max"], 0.01)
+                eq = mujoco_peer.equal_drift(pattern, q_star, target, duration_s=duration, contacts=contacts)
             best = eq["best"]
             ratio = mine["rtf"] / best["rtf"] if best else float("nan")
-            setting = (
-                f"{best['substeps']} substeps, solref {best['solver']['eq_solref']}"
-                if best
-                else "not reached"
-            )
+            if best and trajectory:
+                setting = f"{best['substeps']} substeps (angles)"
+                print(
+                    f"  trajectory error, mean / worst deg: ours {trajectory['error_mean_deg']:.4f} / "
+                    f"{trajectory['error_worst_deg']:.2f}, MuJoCo at {best['substeps']} substeps "
+                    f"{best['error_mean_deg']:.4f} / {best['error_worst_deg']:.2f}",
+                    flush=True,
+                )
+            elif best:
+                setting = f"{best['substeps']} substeps, solref {best['solver']['eq_solref']}"
+            else:
+                setting = "not reached"
             mj_flag = " (unstable)" if mj.get("unstable") else ""
             print(
                 f"{name:12s} {'on' if contacts else 'off':8s} | "
@@ -195,10 +232,22 @@ def main(argv: list[str] | None = None) -> int:
                     "model": name,
                     "contacts": contacts,
                     "duration_s": duration,
-                    "ours": mine,
+                    "ours": {k: v for k, v in mine.items() if k != "angles"},
+                    "ours_trajectory": trajectory,
                     "mujoco_default": {k: mj[k] for k in ("rtf", "ms_per_frame", "drift_mm_max", "unstable")},
-                    "mujoco_equal_drift": (
-                        {k: best[k] for k in ("rtf", "ms_per_frame", "drift_mm_max", "substeps", "solver")}
+                    "mujoco_equal_error": (
+                        {
+                            k: best[k]
+                            for k in (
+                                "rtf",
+                                "ms_per_frame",
+                                "drift_mm_max",
+                                "substeps",
+                                "solver",
+                                "error_mean_deg",
+                            )
+                            if k in best
+                        }
                         if best
                         else None
                     ),

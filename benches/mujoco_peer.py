@@ -90,6 +90,7 @@ __all__ = [
     "LADDER_SUBSTEPS",
     "LADDER_VARIANTS",
     "MODELS",
+    "REFERENCE_SUBSTEPS",
     "STIFFNESS_NM_PER_RAD",
     "SUBSTEPS",
     "THICKNESS_M",
@@ -98,6 +99,7 @@ __all__ = [
     "closure_error_mm",
     "configure",
     "equal_drift",
+    "equal_trajectory_error",
     "fold_targets",
     "machine",
     "main",
@@ -106,6 +108,7 @@ __all__ = [
     "reference_table",
     "run_fold_release",
     "scenario",
+    "trajectory_error_deg",
 ]
 
 FRAME_S = 1.0 / 30.0
@@ -507,6 +510,7 @@ def run_fold_release(
     eq_solref: tuple[float, float] | None = None,
     eq_solimp: tuple[float, float, float, float, float] | None = None,
     ramp_s: float = 0.0,
+    record_angles: bool = False,
     **solver: Any,
 ) -> dict[str, Any]:
     """Fold toward q* for ``duration_s / 2``, then release toward flat; time the steps and sample drift.
@@ -528,7 +532,8 @@ def run_fold_release(
     ``first_reset_s`` (end of the first such frame, or None), ``build_s``, ``ncon_mean`` / ``ncon_max``
     (active contacts per frame), ``nefc_mean``, ``final_angle_max_rad`` (largest |fold angle| at the end:
     how far from flat the release left it),
-    ``unstable`` (MuJoCo reset the state after a bad qpos/qvel/qacc: the run is not valid), ``solver``.
+    ``unstable`` (MuJoCo reset the state after a bad qpos/qvel/qacc: the run is not valid), ``solver``,
+    and with `record_angles` ``angles`` (n_frames, H) rad, every hinge's fold angle after each frame.
     """
     t0 = time.perf_counter()
     if model is None:
@@ -550,6 +555,7 @@ def run_fold_release(
     q_tree = np.asarray(q_star, dtype=np.float64)[peer.tree_hinges]
     model.qpos_spring[:] = 0.0
     drift = np.zeros(n_frames)
+    angles = np.zeros((n_frames, pattern.n_hinges)) if record_angles else None
     ncon = np.zeros(n_frames, dtype=np.int64)
     nefc = np.zeros(n_frames, dtype=np.int64)
     step, perf = mujoco.mj_step, time.perf_counter
@@ -571,6 +577,8 @@ def run_fold_release(
                     first_reset = (frame + 1) * FRAME_S
             d = peer.drift_m(data)
             drift[frame] = float(d.max()) if d.size else 0.0
+            if angles is not None:
+                angles[frame] = peer.angles(data)
             ncon[frame] = data.ncon
             nefc[frame] = data.nefc
     model.qpos_spring[:] = 0.0
@@ -600,6 +608,7 @@ def run_fold_release(
         "ncon_mean": float(ncon.mean()) if n_frames else 0.0,
         "ncon_max": int(ncon.max()) if n_frames else 0,
         "nefc_mean": float(nefc.mean()) if n_frames else 0.0,
+        **({"angles": angles} if angles is not None else {}),
         "solver": {
             "timestep": float(model.opt.timestep),
             "iterations": int(model.opt.iterations),
@@ -612,6 +621,7 @@ def run_fold_release(
 # ----------------------------------------------------------------------------------------------------------
 # Equal loop-closure error
 # ----------------------------------------------------------------------------------------------------------
+
 
 #: Substep counts `equal_drift` tries, cheapest first.
 LADDER_SUBSTEPS = (8, 16, 32, 64, 128)
@@ -688,6 +698,63 @@ def equal_drift(
             if ok:
                 return {"found": True, "best": res, "target_drift_mm": target_drift_mm, "trials": trials}
     return {"found": False, "best": None, "target_drift_mm": target_drift_mm, "trials": trials}
+
+
+#: MuJoCo's reference for `equal_trajectory_error`: substeps per frame, well past the ladder's top.
+REFERENCE_SUBSTEPS = 512
+
+
+def trajectory_error_deg(angles: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
+    """Mean and worst ``|angles - reference|`` over frames and hinges, deg (both (n_frames, H) rad)."""
+    e = np.degrees(np.abs(np.asarray(angles) - np.asarray(reference)))
+    return float(e.mean()), float(e.max())
+
+
+def equal_trajectory_error(
+    pattern: origami.Pattern,
+    q_star: np.ndarray,
+    target_mean_deg: float,
+    *,
+    duration_s: float,
+    contacts: bool,
+    substeps: tuple[int, ...] = LADDER_SUBSTEPS,
+) -> dict[str, Any]:
+    """For a pattern without loops, where every setting's loop drift is zero: the cheapest MuJoCo substep
+    count whose hinge-angle trajectory is as near MuJoCo's own converged one (`REFERENCE_SUBSTEPS`) as
+    ``target_mean_deg`` (the caller's engine against its own converged run), by the mean of
+    `trajectory_error_deg`. Each engine is measured against itself, so the differences between the two
+    builds (masses, see the module docs) do not count.
+
+    Returns a dict: ``found``, ``best`` (the run of `run_fold_release` plus ``label``, ``error_mean_deg``,
+    ``error_worst_deg``; or None), ``target_mean_deg``, ``trials``.
+    """
+    model = build_model(pattern, contacts=contacts, q_star=q_star, check=True)
+    ref = run_fold_release(
+        pattern,
+        q_star,
+        duration_s=duration_s,
+        contacts=contacts,
+        substeps=REFERENCE_SUBSTEPS,
+        model=model,
+        record_angles=True,
+    )
+    trials: list[dict[str, Any]] = []
+    for n_sub in substeps:
+        res = run_fold_release(
+            pattern,
+            q_star,
+            duration_s=duration_s,
+            contacts=contacts,
+            substeps=n_sub,
+            model=model,
+            record_angles=True,
+        )
+        res["error_mean_deg"], res["error_worst_deg"] = trajectory_error_deg(res["angles"], ref["angles"])
+        res["label"] = f"{n_sub} substeps, trajectory"
+        trials.append(res)
+        if not res["unstable"] and res["error_mean_deg"] <= target_mean_deg:
+            return {"found": True, "best": res, "target_mean_deg": target_mean_deg, "trials": trials}
+    return {"found": False, "best": None, "target_mean_deg": target_mean_deg, "trials": trials}
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -45,6 +45,39 @@ def test_spring_hinge_returns_to_rest_and_stays() -> None:
     assert np.abs(angles[-60:]).max() < 1.0  # the last 2 s within 1 deg of rest
 
 
+@pytest.mark.parametrize("joint_mode", ["multibody", "impulse", "projected"])
+@pytest.mark.parametrize("tile_contacts", [True, False])
+def test_hinge_damping_slows_a_spring_in_every_joint_mode(joint_mode: str, tile_contacts: bool) -> None:
+    # Springs fold tetra4 toward 1 rad. Damping of 1e-3 N m s/rad makes them overdamped with a time
+    # constant c / k of 1 s, so after 0.1 s the hinges have gone a small part of the way; with no damping,
+    # well past half of it. (Without tile contacts the multibody steps as a tree, with its own damping.)
+    pat = origami.load_pattern("tetra4")
+    h = pat.n_hinges
+
+    def after(damping: float) -> np.ndarray:
+        sim = origami.Simulation(
+            pat,
+            initial_angles=np.zeros(h),
+            gravity=[0, 0, 0],
+            joint_mode=joint_mode,
+            tile_contacts=tile_contacts,
+        )
+        sim.set_hinge_springs(stiffness=np.full(h, 1e-3), rest=np.ones(h), damping=np.full(h, damping))
+        sim.step(3)
+        return sim.hinge_angles()
+
+    assert after(0.0).min() > 0.5
+    assert after(1e-3).max() < 0.2
+
+
+def test_bad_hinge_damping_is_named() -> None:
+    sim = origami.Simulation(origami.load_pattern("tetra4"))
+    with pytest.raises(ValueError, match="damping"):
+        sim.set_hinge_springs(damping=[1e-4, -1.0, 0.0])
+    with pytest.raises(ValueError, match="expected 3"):
+        sim.set_hinge_springs(damping=[1e-4])
+
+
 def test_stop_on_release_brings_the_sheet_to_rest_within_half_a_second() -> None:
     demo = example("spring_release")
     with_drag = demo.rest_time(demo.flick_and_stop(True))

@@ -359,13 +359,15 @@ impl Simulation {
         self.with(|sim| sim.set_hinge_torques(&t).map_err(ToPyErr::to_py))
     }
 
-    /// Sets hinges' passive springs: ``stiffness`` (H,) N m/rad and ``rest`` (H,) rad, NaN (or None for the
-    /// whole array) leaving a value as it is.
-    #[pyo3(signature = (*, stiffness=None, rest=None))]
+    /// Sets hinges' passive springs, ``-stiffness (theta - rest) - damping omega``: ``stiffness`` (H,)
+    /// N m/rad, ``rest`` (H,) rad and ``damping`` (H,) N m s/rad, NaN (or None for the whole array) leaving
+    /// a value as it is.
+    #[pyo3(signature = (*, stiffness=None, rest=None, damping=None))]
     fn set_hinge_springs(
         &self,
         stiffness: Option<&Bound<'_, PyAny>>,
         rest: Option<&Bound<'_, PyAny>>,
+        damping: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let n = self.with(|sim| Ok(sim.n_hinges()))?;
         let k = stiffness
@@ -376,7 +378,14 @@ impl Simulation {
             .map(|a| values(a, "rest"))
             .transpose()?
             .unwrap_or_else(|| vec![f64::NAN; n]);
-        self.with(|sim| sim.set_hinge_springs(&k, &r).map_err(ToPyErr::to_py))
+        let c = damping.map(|a| values(a, "damping")).transpose()?;
+        self.with(|sim| {
+            sim.set_hinge_springs(&k, &r).map_err(ToPyErr::to_py)?;
+            match &c {
+                Some(c) => sim.set_hinge_damping(c).map_err(ToPyErr::to_py),
+                None => Ok(()),
+            }
+        })
     }
 
     /// Releases every actuated hinge: no target and no torque, only its passive spring.

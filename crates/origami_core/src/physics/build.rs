@@ -8,6 +8,7 @@ use super::collider;
 use super::fingertip::{FINGERTIP_GROUP, GROUND_GROUP, TILE_GROUP};
 use super::loop_closure::{LoopClosure, LoopHinge};
 use super::projection;
+use super::tree::Tree;
 use super::{
     from_glam, pose_from_rigid, to_glam, Drive, HingeJoint, JointMode, JointRef, PhysicsError, Settings,
     Simulation,
@@ -596,6 +597,7 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
         projection: (0.0, 0.0),
         projector: None,
         loop_closure: None,
+        tree: None,
         settings,
     };
     if joint_mode == JointMode::Projected {
@@ -636,6 +638,22 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     }
     for h in 0..n_hinges {
         sim.apply_drive(h);
+    }
+    let contact_free = !sim.settings.tile_contacts && sim.settings.ground_z_m.is_none();
+    if joint_mode == JointMode::Multibody && contact_free && sim.impulse_joints.is_empty() {
+        let steps: Vec<(usize, usize, usize)> = sim
+            .kin
+            .tree()
+            .iter()
+            .map(|s| (s.parent, s.child, s.hinge))
+            .collect();
+        sim.tree = Tree::new(
+            &sim.bodies,
+            &sim.multibody_joints,
+            &sim.tile_body,
+            &steps,
+            &sim.hinges,
+        );
     }
     Ok(sim)
 }

@@ -27,6 +27,7 @@ mod loop_closure;
 mod projection;
 #[cfg(test)]
 mod tests;
+mod tree;
 
 use rapier3d_f64::prelude::*;
 
@@ -421,6 +422,9 @@ pub struct Simulation {
     projector: Option<projection::Projector>,
     /// A multibody world's loop closure (none without loops).
     loop_closure: Option<loop_closure::LoopClosure>,
+    /// A contact-free world of anchored trees, stepped in joint coordinates while no fingertip is in it
+    /// ([`tree`]).
+    tree: Option<tree::Tree>,
 }
 
 /// How near a fingertip must be to a tile, m, for the projection to hold the point it touches
@@ -698,6 +702,48 @@ impl Simulation {
         Ok(())
     }
 
+    /// Sets hinges' damping, N m s/rad (H,), the `c` of `-k (theta - rest) - c omega`; NaN leaves a hinge's
+    /// as it is.
+    pub fn set_hinge_damping(&mut self, damping: &[f64]) -> Result<(), PhysicsError> {
+        let n = self.hinges.len();
+        if damping.len() != n {
+            return Err(PhysicsError::Length {
+                what: "hinge damping",
+                got: damping.len(),
+                expected: n,
+            });
+        }
+        if let Some(index) = damping.iter().position(|v| v.is_infinite()) {
+            return Err(PhysicsError::NonFinite {
+                what: "hinge damping",
+                index,
+                value: damping[index],
+            });
+        }
+        if let Some(h) = damping.iter().position(|&c| c < 0.0) {
+            return Err(PhysicsError::Setting {
+                name: "hinge damping",
+                value: format!("{} on hinge {h}", damping[h]),
+                reason: "must be >= 0",
+            });
+        }
+        for (h, &c) in damping.iter().enumerate() {
+            if c.is_nan() {
+                continue;
+            }
+            self.hinges[h].damping = c;
+            if let JointRef::Multibody(handle) = self.hinges[h].joint {
+                if let Some((mb, link)) = self.multibody_joints.get_mut(handle) {
+                    if let Some(dof) = mb.link(link).map(|l| l.assembly_id()) {
+                        mb.damping_mut()[dof] = c;
+                    }
+                }
+            }
+            self.apply_drive(h);
+        }
+        Ok(())
+    }
+
     /// Releases every actuated hinge (no target, no torque).
     pub fn release_actuators(&mut self) {
         for h in 0..self.hinges.len() {
@@ -888,6 +934,13 @@ impl Simulation {
     }
 
     fn step_frame(&mut self) -> Result<(), PhysicsError> {
+        if self.fingertips.is_empty() {
+            if let Some(mut tree) = self.tree.take() {
+                let stepped = self.step_tree(&mut tree);
+                self.tree = Some(tree);
+                return stepped;
+            }
+        }
         let substeps = self.settings.substeps;
         let dt = self.params.dt;
         for tip in &mut self.fingertips {
@@ -998,6 +1051,78 @@ impl Simulation {
         if self.settings.project_loops && !self.drift_hinges.is_empty() {
             self.project();
         }
+        Ok(())
+    }
+
+    /// One frame of a contact-free tree world ([`tree`]): as many steps as rapier would take
+    /// (`substeps x solver_iterations`), then rapier's multibody and bodies are set to the result.
+    fn step_tree(&mut self, tree: &mut tree::Tree) -> Result<(), PhysicsError> {
+        let s = &self.settings;
+        let hinges = &self.hinges;
+        tree.load(|h| hinges[h].angle, |h| self.hinge_velocity(h));
+        let iterations = s.solver_iterations.max(1);
+        let n_steps = s.substeps.max(1) * iterations;
+        let h = s.frame_dt_s / n_steps as f64;
+        let body = tree::BodyForces {
+            gravity: Vector::from(s.gravity),
+            drag_n_s2_per_m2: s.drag_n_s2_per_m2,
+            angular_drag_n_m_s2: s.angular_drag_n_m_s2,
+            // No fingertip has ever touched a world that steps as a tree (fingertips are never removed).
+            release_rate_per_s: if s.stop_on_release {
+                s.release_rate_per_s
+            } else {
+                0.0
+            },
+            max_speed_m_s: s.max_speed_m_s,
+        };
+        let forces = |h: usize| {
+            let hinge = &hinges[h];
+            let (motor, torque) = match hinge.drive {
+                Drive::Target(target) if s.actuator_stiffness_n_m_per_rad > 0.0 => (
+                    Some([
+                        s.actuator_stiffness_n_m_per_rad,
+                        s.actuator_damping_n_m_s_per_rad,
+                        target,
+                        s.actuator_max_torque_n_m,
+                    ]),
+                    0.0,
+                ),
+                Drive::Torque(tau) => (
+                    None,
+                    tau.clamp(-s.actuator_max_torque_n_m, s.actuator_max_torque_n_m),
+                ),
+                _ => (None, 0.0),
+            };
+            tree::HingeForces {
+                stiffness: hinge.stiffness,
+                rest: hinge.rest,
+                damping: hinge.damping,
+                motor,
+                torque,
+                limits: hinge.limits,
+            }
+        };
+        let frame = self.frame;
+        let diverged = |step: usize, (tile, what): tree::Blowup| PhysicsError::Diverged {
+            time_s: (frame as f64 + step as f64 / n_steps as f64) * s.frame_dt_s,
+            frame,
+            substep: step / iterations,
+            tile,
+            what,
+        };
+        for step in 0..n_steps {
+            tree.step(forces, &body, h).map_err(|e| diverged(step, e))?;
+        }
+        tree.store(
+            &mut self.bodies,
+            &mut self.multibody_joints,
+            &self.tile_body,
+            s.max_speed_m_s,
+        )
+        .map_err(|e| diverged(n_steps, e))?;
+        self.frame += 1;
+        self.time_s = self.frame as f64 * self.settings.frame_dt_s;
+        self.update_angles();
         Ok(())
     }
 

@@ -81,10 +81,18 @@ fn a_spring_hinge_returns_to_rest() {
 
 #[test]
 fn actuated_tetrahedron_closes() {
+    // With and without tile contacts (then as a tree, whose motors are held at their torque limit).
+    for tile_contacts in [true, false] {
+        actuated_tetrahedron_closes_with(tile_contacts);
+    }
+}
+
+fn actuated_tetrahedron_closes_with(tile_contacts: bool) {
     let pat = bundled("tetra4");
     let targets = pat.hinge_fold_angles();
     let settings = Settings {
         initial_angles: Some(vec![0.0; 3]),
+        tile_contacts,
         ..Settings::default()
     };
     let mut sim = Simulation::new(&pat, settings).unwrap();
@@ -127,17 +135,26 @@ fn same_inputs_give_bit_identical_outputs() {
 
 #[test]
 fn blow_up_is_an_error_not_garbage() {
-    // An absurd gravity flings the free tiles past the speed limit within the first substep.
-    let pat = bundled("sheet16");
-    let settings = Settings {
-        gravity: [0.0, 0.0, -1.0e6],
-        ..Settings::default()
-    };
-    let mut sim = Simulation::new(&pat, settings).unwrap();
-    let err = sim.step(10).unwrap_err();
-    match err {
-        PhysicsError::Diverged { frame, substep, .. } => assert_eq!((frame, substep), (0, 0)),
-        other => panic!("expected a divergence, got {other}"),
+    // An absurd gravity flings the free tiles past the speed limit within the first substep, with rapier
+    // stepping and as a tree (a loop-free pattern without contacts).
+    for (name, tile_contacts) in [("sheet16", true), ("dual_tetra", false)] {
+        let pat = bundled(name);
+        let settings = Settings {
+            gravity: [0.0, 0.0, -1.0e6],
+            tile_contacts,
+            ..Settings::default()
+        };
+        let mut sim = Simulation::new(&pat, settings).unwrap();
+        let err = sim.step(10).unwrap_err();
+        match err {
+            PhysicsError::Diverged {
+                frame,
+                substep,
+                ref what,
+                ..
+            } => assert_eq!((frame, substep), (0, 0), "{name}: {what}"),
+            other => panic!("{name}: expected a divergence, got {other}"),
+        }
     }
 }
 
@@ -222,18 +239,22 @@ fn hinge_limits_stop_a_spring_in_both_joint_modes() {
     // same to 0.01 deg with its limit rows always armed); impulse joints overshoot to 33.4 deg and
     // settle at 30.0 under the soft spring, and give way to 35.1 deg under the stiff one (not tested).
     let pat = limited_strip();
+    // Without tile contacts the multibody steps as a tree (`tree`), which stops a hinge on its limit.
     let cases = [
-        (JointMode::Multibody, 1e-4),
-        (JointMode::Multibody, 1e-2),
-        (JointMode::Impulse, 1e-4),
+        (JointMode::Multibody, 1e-4, true),
+        (JointMode::Multibody, 1e-2, true),
+        (JointMode::Impulse, 1e-4, true),
+        (JointMode::Multibody, 1e-4, false),
+        (JointMode::Multibody, 1e-2, false),
     ];
-    for (mode, stiffness) in cases {
+    for (mode, stiffness, tile_contacts) in cases {
         {
             let mut sim = Simulation::new(
                 &pat,
                 Settings {
                     joint_mode: mode,
                     initial_angles: Some(vec![0.0; 2]),
+                    tile_contacts,
                     ..no_gravity()
                 },
             )
@@ -433,4 +454,160 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
         "a fingertip on the ground's sheet"
     );
     assert_eq!(grounded.params.warmstart_coefficient, 0.0);
+}
+
+/// dual_tetra folded from flat by 0.01 N m/rad springs toward its tetrahedra, released toward flat after
+/// `frames / 2`; no tile contacts and no ground, so it steps as a tree unless `rapier` adds a fingertip far
+/// away. The hinge angles of every frame.
+fn contact_free_fold(steps: (usize, usize), frames: usize, rapier: bool) -> Vec<Vec<f64>> {
+    let pat = bundled("dual_tetra");
+    let h = pat.n_hinges();
+    let mut sim = Simulation::new(
+        &pat,
+        Settings {
+            tile_contacts: false,
+            initial_angles: Some(vec![0.0; h]),
+            substeps: steps.0,
+            solver_iterations: steps.1,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    if rapier {
+        sim.add_fingertip([0.0, 0.0, 5.0], 0.001).unwrap();
+    }
+    let folded = pat.hinge_fold_angles();
+    sim.set_hinge_springs(&vec![0.01; h], &folded).unwrap();
+    sim.set_hinge_damping(&vec![1e-4; h]).unwrap();
+    (0..frames)
+        .map(|i| {
+            if i == frames / 2 {
+                sim.set_hinge_springs(&vec![0.01; h], &vec![0.0; h]).unwrap();
+            }
+            sim.step(1).unwrap();
+            sim.hinge_angles()
+        })
+        .collect()
+}
+
+fn worst_and_mean_deg(a: &[Vec<f64>], b: &[Vec<f64>]) -> (f64, f64) {
+    let errors: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs().to_degrees()))
+        .collect();
+    let worst = errors.iter().fold(0.0f64, |m, e| m.max(*e));
+    (worst, errors.iter().sum::<f64>() / errors.len() as f64)
+}
+
+#[test]
+fn a_contact_free_tree_follows_rapiers_multibody() {
+    // The tree's own steps (`tree`) and rapier's multibody integrate the same model: at many steps a
+    // frame they give the same trajectory, and at the default 2 x 8 the tree is nearer it than rapier's
+    // multibody is. Measured against rapier at 32 x 64 (worst / mean over hinges and frames): the tree at
+    // 32 x 64 0.515 / 0.0106 deg, at 2 x 8 2.01 / 0.060; rapier at 2 x 8 24.1 / 0.44. (rapier converges
+    // slowly: 16 x 64 against 32 x 64 is 2.4 / 0.056 deg, where the tree's is 0.017 / 0.0007.)
+    let frames = 60;
+    let reference = contact_free_fold((32, 64), frames, true);
+    let tree_fine = contact_free_fold((32, 64), frames, false);
+    let tree = contact_free_fold((2, 8), frames, false);
+    let rapier = contact_free_fold((2, 8), frames, true);
+    let (fine_worst, fine_mean) = worst_and_mean_deg(&tree_fine, &reference);
+    let (tree_worst, tree_mean) = worst_and_mean_deg(&tree, &reference);
+    let (rapier_worst, rapier_mean) = worst_and_mean_deg(&rapier, &reference);
+    eprintln!(
+        "tree 32x64 {fine_worst:.3}/{fine_mean:.4}, tree 2x8 {tree_worst:.3}/{tree_mean:.4}, \
+         rapier 2x8 {rapier_worst:.3}/{rapier_mean:.4} deg"
+    );
+    assert!(fine_worst < 1.0 && fine_mean < 0.1, "{fine_worst} {fine_mean}");
+    assert!(tree_mean < rapier_mean && tree_worst < rapier_worst);
+    // Folded by the release (gravity holds hinge 0 3.2 deg past its spring's rest).
+    let folded = bundled("dual_tetra").hinge_fold_angles();
+    for (a, t) in tree[frames / 2 - 1].iter().zip(&folded) {
+        assert!((a - t).abs() < 5f64.to_radians(), "{a} {t}");
+    }
+}
+
+#[test]
+fn a_tree_world_carries_on_in_rapier_once_a_fingertip_arrives() {
+    // Twenty frames as a tree, then a fingertip far away hands the world to rapier: the next frames go
+    // on from the same state, as close to the tree's own as rapier's steps are to the tree's.
+    let pat = bundled("dual_tetra");
+    let h = pat.n_hinges();
+    let run = |switch: Option<usize>| {
+        let mut sim = Simulation::new(
+            &pat,
+            Settings {
+                tile_contacts: false,
+                initial_angles: Some(vec![0.0; h]),
+                substeps: 8,
+                solver_iterations: 32,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        sim.set_hinge_springs(&vec![1e-3; h], &pat.hinge_fold_angles())
+            .unwrap();
+        sim.set_hinge_damping(&vec![1e-4; h]).unwrap();
+        let mut out = Vec::new();
+        for frame in 0..30 {
+            if Some(frame) == switch {
+                sim.add_fingertip([0.0, 0.0, 5.0], 0.001).unwrap();
+            }
+            sim.step(1).unwrap();
+            out.push((sim.hinge_angles(), sim.hinge_velocities(), sim.energy().total_j()));
+        }
+        out
+    };
+    let (tree, switched) = (run(None), run(Some(20)));
+    for frame in 0..20 {
+        assert_eq!(tree[frame].0, switched[frame].0, "frame {frame}");
+    }
+    for frame in 20..30 {
+        for (a, b) in tree[frame].0.iter().zip(&switched[frame].0) {
+            assert!(
+                (a - b).abs() < 0.2f64.to_radians(),
+                "frame {frame}: {a} against {b}"
+            );
+        }
+        for (a, b) in tree[frame].1.iter().zip(&switched[frame].1) {
+            assert!(
+                (a - b).abs() < 0.05 * (1.0 + a.abs()),
+                "frame {frame}: {a} rad/s against {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_tree_loses_energy_and_never_gains_it() {
+    // Springs and gravity, no damping and no drag: the tree's implicit springs may only dissipate.
+    let pat = bundled("dual_tetra");
+    let h = pat.n_hinges();
+    let mut sim = Simulation::new(
+        &pat,
+        Settings {
+            tile_contacts: false,
+            initial_angles: Some(vec![0.0; h]),
+            drag_n_s2_per_m2: 0.0,
+            angular_drag_n_m_s2: 0.0,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    sim.set_hinge_springs(&vec![1e-3; h], &pat.hinge_fold_angles())
+        .unwrap();
+    sim.set_hinge_damping(&vec![0.0; h]).unwrap();
+    let start = sim.energy().total_j();
+    let mut last = start;
+    for frame in 0..60 {
+        sim.step(1).unwrap();
+        let e = sim.energy().total_j();
+        assert!(
+            e <= last + 1e-9 * start.abs().max(1e-6),
+            "frame {frame}: {e} J after {last} J"
+        );
+        last = e;
+    }
+    assert!(last < start, "{last} {start}");
 }

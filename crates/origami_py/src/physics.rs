@@ -24,7 +24,10 @@ use crate::utils::{f64_array, values, without_gil};
 /// open a hinge, holds each fingertip's contact (so a pressed hinge folds and no other), and moves the
 /// tiles back onto every hinge constraint. It keeps a 256-tile Miura sheet's
 /// loops within about 0.02 mm where plain impulse joints (``"impulse"``) open by millimetres, and runs
-/// sheet16 at 150-290x real time (see ``docs/physics.md``). Hinged tile pairs
+/// sheet16 at 150-290x real time (see ``docs/physics.md``). A multibody with no loops in a world where
+/// nothing can touch (``tile_contacts=False``, no ground, no fingertip yet) is stepped in its own joint
+/// coordinates instead of through rapier, the same model at the same step count, about 4x faster (dual_tetra
+/// 38 us a frame); adding a fingertip hands it to rapier from the same state. Hinged tile pairs
 /// never collide; every other pair does (``tile_contacts``). By default the root tile is anchored where
 /// the flat pattern has it, gravity is on (-z, 9.81 m/s^2), there is no ground, and every hinge starts at
 /// the pattern's ``edges_foldAngle``.

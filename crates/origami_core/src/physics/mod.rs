@@ -17,6 +17,10 @@
 //! - fingertips ([`Fingertip`]) are position-driven spheres that go where their input says but stop at
 //!   tiles, and push them with at most the paper's collision force `F_c = M V_h / dt`, plus friction.
 //!
+//! Where nothing can touch (no tile contacts, no ground, no fingertip) and the hinges form multibody trees
+//! under anchored roots, the world is stepped in its own joint coordinates instead (module `tree`): the same
+//! model, without rapier's collision pipeline and its multibody's per-iteration rebuilds.
+//!
 //! Units are SI and angles radians. A frame is [`Settings::frame_dt_s`] (1/30 s), split into
 //! [`Settings::substeps`] rapier steps. The same inputs give bit-identical outputs (one thread, no sleeping).
 
@@ -1393,8 +1397,8 @@ impl Simulation {
     /// the projection holds a sheet on it (`Projector::ground_rows`), and a flat sheet lying there with
     /// its rows on was not stable (below).
     ///
-    /// While any rows are on, rapier's contacts start each substep from zero instead of from the last
-    /// substep's impulses. The rows do not carry their impulses over (switching `warmstart_joints` off
+    /// While any rows are on and a fingertip is in the world, rapier's contacts start each substep from
+    /// zero instead of from the last substep's impulses. The rows do not carry their impulses over (switching `warmstart_joints` off
     /// changed no bit of the runs below), and the hinges' real impulses are the projection's, which rapier
     /// never sees; so a warm-started contact impulse that the rows balanced one substep landed the next on
     /// the light tile it touches before the four iterations could hand it on, and threw that tile by up to
@@ -1405,7 +1409,9 @@ impl Simulation {
     /// cold contacts while rows are on, 0.001-0.009 mm, no mid-plane under the ground, and the sheet comes
     /// back to rest flat (`docs/physics.md`, "The ground, rapier's hinge rows and gravity"). Without either change
     /// alone it still failed. Where no rows are on, contacts warm-start as usual: a resting sheet needs it
-    /// (cold, a sheet on the ground kept its edge column lifted by 1.3 deg).
+    /// (cold, a sheet on the ground kept its edge column lifted by 1.3 deg). Without a fingertip they do too:
+    /// tiles pressed into each other (a 256-tile Miura started with its loops torn 65 mm open) held the
+    /// projection off for 3,000 frames with cold contacts, where warm ones let it close the loops within 60.
     fn arm_rows(&mut self) {
         if self.projector.is_none() {
             return;
@@ -1454,7 +1460,8 @@ impl Simulation {
             }
         }
         let any_rows = self.hinges.iter().any(|h| h.rows_on);
-        self.params.warmstart_coefficient = if any_rows { 0.0 } else { 1.0 };
+        let cold = any_rows && !self.fingertips.is_empty();
+        self.params.warmstart_coefficient = if cold { 0.0 } else { 1.0 };
     }
 
     /// Whether collider `c` is the ground plane's.

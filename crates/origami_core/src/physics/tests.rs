@@ -611,3 +611,41 @@ fn a_tree_loses_energy_and_never_gains_it() {
     }
     assert!(last < start, "{last} {start}");
 }
+
+#[path = "../../benches/common/mod.rs"]
+mod bench_patterns;
+
+#[test]
+fn a_sheet_started_with_torn_loops_closes_them_with_its_tiles_in_contact() {
+    // The criterion bench's Miura world: 256 tiles (projected joints) started with hinges alternately at
+    // +-0.5 rad, which no folded state has, so loops start 65 mm open with tiles 2.2 mm into each other.
+    // The projection closes them within 60 frames to within the 0.1 mm (measured: 0.016 mm; in a
+    // release build 64.9 mm open after 25 frames, 0.0001 mm after 50).
+    // With rapier's contacts started cold whenever its hinge rows are on (as they are wherever tiles
+    // touch), the contacts held the tiles against it: 64.3 mm open after 2,000 frames, closed after 3,500.
+    let text = bench_patterns::miura_fold(16, 16);
+    let pat = crate::pattern::Pattern::from_fold_str(&text, &Default::default()).unwrap();
+    let h = pat.n_hinges();
+    let start: Vec<f64> = (0..h).map(|i| if i % 2 == 0 { 0.5 } else { -0.5 }).collect();
+    let (substeps, solver_iterations) = JointMode::Projected.default_steps(&pat);
+    let mut sim = Simulation::new(
+        &pat,
+        Settings {
+            initial_angles: Some(start),
+            substeps,
+            solver_iterations,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(sim.joint_mode(), JointMode::Projected);
+    sim.set_hinge_springs(&vec![0.01; h], &vec![0.0; h]).unwrap();
+    let gap = |sim: &Simulation| sim.closure_errors().iter().map(|e| e.0).fold(0.0, f64::max);
+    assert!(gap(&sim) > 0.05, "the start is torn: {} m", gap(&sim));
+    sim.step(60).unwrap();
+    assert!(
+        gap(&sim) < 1e-4,
+        "loops still {} mm open after 60 frames",
+        gap(&sim) * 1e3
+    );
+}

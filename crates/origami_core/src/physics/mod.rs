@@ -661,31 +661,9 @@ impl Simulation {
     /// Sets the passive springs of hinges: `stiffness` (H,) N m/rad and `rest` (H,) rad. NaN leaves a value
     /// as it is. This is how a scenario moves a sheet through its springs (the benchmarks' fold and release).
     pub fn set_hinge_springs(&mut self, stiffness: &[f64], rest: &[f64]) -> Result<(), PhysicsError> {
-        let n = self.hinges.len();
-        for (what, values) in [("spring stiffness", stiffness), ("spring rest angle", rest)] {
-            if values.len() != n {
-                return Err(PhysicsError::Length {
-                    what,
-                    got: values.len(),
-                    expected: n,
-                });
-            }
-            if let Some(index) = values.iter().position(|v| v.is_infinite()) {
-                return Err(PhysicsError::NonFinite {
-                    what,
-                    index,
-                    value: values[index],
-                });
-            }
-        }
-        if let Some(h) = stiffness.iter().position(|&k| k < 0.0) {
-            return Err(PhysicsError::Setting {
-                name: "spring stiffness",
-                value: format!("{} on hinge {h}", stiffness[h]),
-                reason: "must be >= 0",
-            });
-        }
-        for h in 0..n {
+        self.check_per_hinge("spring stiffness", stiffness, true)?;
+        self.check_per_hinge("spring rest angle", rest, false)?;
+        for h in 0..self.hinges.len() {
             let hinge = &mut self.hinges[h];
             if !stiffness[h].is_nan() {
                 hinge.stiffness = stiffness[h];
@@ -706,31 +684,43 @@ impl Simulation {
         Ok(())
     }
 
-    /// Sets hinges' damping, N m s/rad (H,), the `c` of `-k (theta - rest) - c omega`; NaN leaves a hinge's
-    /// as it is.
-    pub fn set_hinge_damping(&mut self, damping: &[f64]) -> Result<(), PhysicsError> {
+    /// An error unless `values` has one entry per hinge, none infinite (NaN means "leave as it is"), and
+    /// with `non_negative` none below zero.
+    fn check_per_hinge(
+        &self,
+        what: &'static str,
+        values: &[f64],
+        non_negative: bool,
+    ) -> Result<(), PhysicsError> {
         let n = self.hinges.len();
-        if damping.len() != n {
+        if values.len() != n {
             return Err(PhysicsError::Length {
-                what: "hinge damping",
-                got: damping.len(),
+                what,
+                got: values.len(),
                 expected: n,
             });
         }
-        if let Some(index) = damping.iter().position(|v| v.is_infinite()) {
+        if let Some(index) = values.iter().position(|v| v.is_infinite()) {
             return Err(PhysicsError::NonFinite {
-                what: "hinge damping",
+                what,
                 index,
-                value: damping[index],
+                value: values[index],
             });
         }
-        if let Some(h) = damping.iter().position(|&c| c < 0.0) {
-            return Err(PhysicsError::Setting {
-                name: "hinge damping",
-                value: format!("{} on hinge {h}", damping[h]),
+        match values.iter().position(|&v| non_negative && v < 0.0) {
+            Some(h) => Err(PhysicsError::Setting {
+                name: what,
+                value: format!("{} on hinge {h}", values[h]),
                 reason: "must be >= 0",
-            });
+            }),
+            None => Ok(()),
         }
+    }
+
+    /// Sets hinges' damping, N m s/rad (H,), the `c` of `-k (theta - rest) - c omega`; NaN leaves a hinge's
+    /// as it is.
+    pub fn set_hinge_damping(&mut self, damping: &[f64]) -> Result<(), PhysicsError> {
+        self.check_per_hinge("hinge damping", damping, true)?;
         for (h, &c) in damping.iter().enumerate() {
             if c.is_nan() {
                 continue;

@@ -456,29 +456,41 @@ fn projected_joints_solve_rapier_rows_only_in_a_sheet_something_may_touch() {
     assert_eq!(grounded.params.warmstart_coefficient, 0.0);
 }
 
-/// dual_tetra folded from flat by 0.01 N m/rad springs toward its tetrahedra, released toward flat after
-/// `frames / 2`; no tile contacts and no ground, so it steps as a tree unless `rapier` adds a fingertip far
-/// away. The hinge angles of every frame.
-fn contact_free_fold(steps: (usize, usize), frames: usize, rapier: bool) -> Vec<Vec<f64>> {
+/// dual_tetra flat, with no tile contacts and no ground (so it steps as a tree), its springs of `stiffness`
+/// and `damping` pulling it toward its tetrahedra; the rest of `settings` as given.
+fn contact_free_dual_tetra(settings: Settings, stiffness: f64, damping: f64) -> Simulation {
     let pat = bundled("dual_tetra");
     let h = pat.n_hinges();
     let mut sim = Simulation::new(
         &pat,
         Settings {
             tile_contacts: false,
+            ground_z_m: None,
             initial_angles: Some(vec![0.0; h]),
-            substeps: steps.0,
-            solver_iterations: steps.1,
-            ..Settings::default()
+            ..settings
         },
     )
     .unwrap();
+    sim.set_hinge_springs(&vec![stiffness; h], &pat.hinge_fold_angles())
+        .unwrap();
+    sim.set_hinge_damping(&vec![damping; h]).unwrap();
+    sim
+}
+
+/// dual_tetra folded from flat by 0.01 N m/rad springs toward its tetrahedra, released toward flat after
+/// `frames / 2`; no tile contacts and no ground, so it steps as a tree unless `rapier` adds a fingertip far
+/// away. The hinge angles of every frame.
+fn contact_free_fold(steps: (usize, usize), frames: usize, rapier: bool) -> Vec<Vec<f64>> {
+    let steps = Settings {
+        substeps: steps.0,
+        solver_iterations: steps.1,
+        ..Settings::default()
+    };
+    let mut sim = contact_free_dual_tetra(steps, 0.01, 1e-4);
+    let h = sim.n_hinges();
     if rapier {
         sim.add_fingertip([0.0, 0.0, 5.0], 0.001).unwrap();
     }
-    let folded = pat.hinge_fold_angles();
-    sim.set_hinge_springs(&vec![0.01; h], &folded).unwrap();
-    sim.set_hinge_damping(&vec![1e-4; h]).unwrap();
     (0..frames)
         .map(|i| {
             if i == frames / 2 {
@@ -532,23 +544,13 @@ fn a_contact_free_tree_follows_rapiers_multibody() {
 fn a_tree_world_carries_on_in_rapier_once_a_fingertip_arrives() {
     // Twenty frames as a tree, then a fingertip far away hands the world to rapier: the next frames go
     // on from the same state, as close to the tree's own as rapier's steps are to the tree's.
-    let pat = bundled("dual_tetra");
-    let h = pat.n_hinges();
     let run = |switch: Option<usize>| {
-        let mut sim = Simulation::new(
-            &pat,
-            Settings {
-                tile_contacts: false,
-                initial_angles: Some(vec![0.0; h]),
-                substeps: 8,
-                solver_iterations: 32,
-                ..Settings::default()
-            },
-        )
-        .unwrap();
-        sim.set_hinge_springs(&vec![1e-3; h], &pat.hinge_fold_angles())
-            .unwrap();
-        sim.set_hinge_damping(&vec![1e-4; h]).unwrap();
+        let steps = Settings {
+            substeps: 8,
+            solver_iterations: 32,
+            ..Settings::default()
+        };
+        let mut sim = contact_free_dual_tetra(steps, 1e-3, 1e-4);
         let mut out = Vec::new();
         for frame in 0..30 {
             if Some(frame) == switch {
@@ -582,22 +584,12 @@ fn a_tree_world_carries_on_in_rapier_once_a_fingertip_arrives() {
 #[test]
 fn a_tree_loses_energy_and_never_gains_it() {
     // Springs and gravity, no damping and no drag: the tree's implicit springs may only dissipate.
-    let pat = bundled("dual_tetra");
-    let h = pat.n_hinges();
-    let mut sim = Simulation::new(
-        &pat,
-        Settings {
-            tile_contacts: false,
-            initial_angles: Some(vec![0.0; h]),
-            drag_n_s2_per_m2: 0.0,
-            angular_drag_n_m_s2: 0.0,
-            ..Settings::default()
-        },
-    )
-    .unwrap();
-    sim.set_hinge_springs(&vec![1e-3; h], &pat.hinge_fold_angles())
-        .unwrap();
-    sim.set_hinge_damping(&vec![0.0; h]).unwrap();
+    let no_drag = Settings {
+        drag_n_s2_per_m2: 0.0,
+        angular_drag_n_m_s2: 0.0,
+        ..Settings::default()
+    };
+    let mut sim = contact_free_dual_tetra(no_drag, 1e-3, 0.0);
     let start = sim.energy().total_j();
     let mut last = start;
     for frame in 0..60 {

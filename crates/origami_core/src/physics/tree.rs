@@ -14,20 +14,24 @@
 //! Each step is semi-implicit Euler in joint coordinates: the mass matrix `M` from the bodies' Jacobians,
 //! the velocity-product and gravity forces by a recursive Newton-Euler pass, springs, motors, hinge damping
 //! and drag implicit (`(M + h C + h^2 K) dqd = h f`), a motor over its torque limit held at the limit,
-//! and a hinge that would pass a limit stopped on it by an impulse found with the same factorisation.
+//! and a hinge that would pass a limit stopped on it by an impulse found with the same factorisation. So a
+//! limit holds exactly, where rapier's soft limit rows let a hinge sag a little past it (dual_tetra lying
+//! flat against its 0 rad limits under gravity: 0 deg as a tree, -0.12 deg on rapier's multibody).
 
 use rapier3d_f64::prelude::*;
 
 /// How one hinge is driven in a step, from [`super::HingeJoint`] and the settings.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct HingeForces {
+    /// The passive spring: N m/rad, toward `rest` (rad); the hinge damping, N m s/rad.
     pub stiffness: f64,
     pub rest: f64,
     pub damping: f64,
-    /// A position motor: stiffness, damping, target, largest torque.
+    /// A position motor: stiffness (N m/rad), damping (N m s/rad), target (rad), largest torque (N m).
     pub motor: Option<[f64; 4]>,
     /// A commanded torque, N m (already clamped to the actuator's limit).
     pub torque: f64,
+    /// Lower and upper angle, rad.
     pub limits: [f64; 2],
 }
 

@@ -729,18 +729,9 @@ def equal_trajectory_error(
     ``error_worst_deg``; or None), ``target_mean_deg``, ``trials``.
     """
     model = build_model(pattern, contacts=contacts, q_star=q_star, check=True)
-    ref = run_fold_release(
-        pattern,
-        q_star,
-        duration_s=duration_s,
-        contacts=contacts,
-        substeps=REFERENCE_SUBSTEPS,
-        model=model,
-        record_angles=True,
-    )
-    trials: list[dict[str, Any]] = []
-    for n_sub in substeps:
-        res = run_fold_release(
+
+    def run(n_sub: int) -> dict[str, Any]:
+        return run_fold_release(
             pattern,
             q_star,
             duration_s=duration_s,
@@ -749,6 +740,11 @@ def equal_trajectory_error(
             model=model,
             record_angles=True,
         )
+
+    ref = run(REFERENCE_SUBSTEPS)
+    trials: list[dict[str, Any]] = []
+    for n_sub in substeps:
+        res = run(n_sub)
         res["error_mean_deg"], res["error_worst_deg"] = trajectory_error_deg(res["angles"], ref["angles"])
         res["label"] = f"{n_sub} substeps, trajectory"
         trials.append(res)

@@ -641,17 +641,11 @@ pub(super) fn build(pattern: &Pattern, settings: Settings) -> Result<Simulation,
     }
     let contact_free = !sim.settings.tile_contacts && sim.settings.ground_z_m.is_none();
     if joint_mode == JointMode::Multibody && contact_free && sim.impulse_joints.is_empty() {
-        let steps: Vec<(usize, usize, usize)> = sim
-            .kin
-            .tree()
-            .iter()
-            .map(|s| (s.parent, s.child, s.hinge))
-            .collect();
         sim.tree = Tree::new(
             &sim.bodies,
             &sim.multibody_joints,
             &sim.tile_body,
-            &steps,
+            sim.kin.tree(),
             &sim.hinges,
         );
     }

@@ -268,6 +268,27 @@ pub struct Settings {
     pub project_loops: bool,
 }
 
+impl Settings {
+    /// An actuated hinge's position motor under `drive`: stiffness (N m/rad), damping (N m s/rad), target
+    /// (rad) and largest torque (N m); `None` unless the drive is a target.
+    fn motor(&self, drive: Drive) -> Option<[f64; 4]> {
+        match drive {
+            Drive::Target(target) => Some([
+                self.actuator_stiffness_n_m_per_rad,
+                self.actuator_damping_n_m_s_per_rad,
+                target,
+                self.actuator_max_torque_n_m,
+            ]),
+            _ => None,
+        }
+    }
+
+    /// A commanded hinge torque, N m, within the actuator's limit.
+    fn clamp_torque(&self, tau: f64) -> f64 {
+        tau.clamp(-self.actuator_max_torque_n_m, self.actuator_max_torque_n_m)
+    }
+}
+
 impl Default for Settings {
     fn default() -> Self {
         Self {
@@ -782,14 +803,7 @@ impl Simulation {
     fn apply_drive(&mut self, h: usize) {
         let s = &self.settings;
         let hinge = &self.hinges[h];
-        let (target, k, c) = match hinge.drive {
-            Drive::Target(t) => (
-                t,
-                s.actuator_stiffness_n_m_per_rad,
-                s.actuator_damping_n_m_s_per_rad,
-            ),
-            _ => (0.0, 0.0, 0.0),
-        };
+        let [k, c, target, _] = s.motor(hinge.drive).unwrap_or([0.0; 4]);
         let set = |data: &mut GenericJoint, target: f64, k: f64, c: f64, max: f64| {
             data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
             data.set_motor_position(JointAxis::AngX, target, k, c);
@@ -1053,7 +1067,6 @@ impl Simulation {
     fn step_tree(&mut self, tree: &mut tree::Tree) -> Result<(), PhysicsError> {
         let s = &self.settings;
         let hinges = &self.hinges;
-        tree.load(|h| hinges[h].angle, |h| self.hinge_velocity(h));
         let iterations = s.solver_iterations.max(1);
         let n_steps = s.substeps.max(1) * iterations;
         let h = s.frame_dt_s / n_steps as f64;
@@ -1069,33 +1082,20 @@ impl Simulation {
             },
             max_speed_m_s: s.max_speed_m_s,
         };
-        let forces = |h: usize| {
+        tree.set_forces(|h| {
             let hinge = &hinges[h];
-            let (motor, torque) = match hinge.drive {
-                Drive::Target(target) if s.actuator_stiffness_n_m_per_rad > 0.0 => (
-                    Some([
-                        s.actuator_stiffness_n_m_per_rad,
-                        s.actuator_damping_n_m_s_per_rad,
-                        target,
-                        s.actuator_max_torque_n_m,
-                    ]),
-                    0.0,
-                ),
-                Drive::Torque(tau) => (
-                    None,
-                    tau.clamp(-s.actuator_max_torque_n_m, s.actuator_max_torque_n_m),
-                ),
-                _ => (None, 0.0),
-            };
             tree::HingeForces {
                 stiffness: hinge.stiffness,
                 rest: hinge.rest,
                 damping: hinge.damping,
-                motor,
-                torque,
+                motor: s.motor(hinge.drive).filter(|[k, ..]| *k > 0.0),
+                torque: match hinge.drive {
+                    Drive::Torque(tau) => s.clamp_torque(tau),
+                    _ => 0.0,
+                },
                 limits: hinge.limits,
             }
-        };
+        });
         let frame = self.frame;
         let diverged = |step: usize, (tile, what): tree::Blowup| PhysicsError::Diverged {
             time_s: (frame as f64 + step as f64 / n_steps as f64) * s.frame_dt_s,
@@ -1105,7 +1105,7 @@ impl Simulation {
             what,
         };
         for step in 0..n_steps {
-            tree.step(forces, &body, h).map_err(|e| diverged(step, e))?;
+            tree.step(&body, h).map_err(|e| diverged(step, e))?;
         }
         tree.store(
             &mut self.bodies,
@@ -1466,10 +1466,7 @@ impl Simulation {
     fn apply_torques(&mut self) {
         for h in &self.hinges {
             let Drive::Torque(tau) = h.drive else { continue };
-            let tau = tau.clamp(
-                -self.settings.actuator_max_torque_n_m,
-                self.settings.actuator_max_torque_n_m,
-            );
+            let tau = self.settings.clamp_torque(tau);
             let axis = self.bodies[self.tile_body[h.tiles[0]]].rotation() * to_glam(&h.axis);
             if let Some(rb) = self.bodies.get_mut(self.tile_body[h.tiles[1]]) {
                 rb.add_torque(axis * tau, true);

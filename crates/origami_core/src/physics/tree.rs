@@ -18,7 +18,10 @@
 //! limit holds exactly, where rapier's soft limit rows let a hinge sag a little past it (dual_tetra lying
 //! flat against its 0 rad limits under gravity: 0 deg as a tree, -0.12 deg on rapier's multibody).
 
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use rapier3d_f64::prelude::*;
+
+use crate::kinematics::TreeStep;
 
 /// How one hinge is driven in a step, from [`super::HingeJoint`] and the settings.
 #[derive(Debug, Clone, Copy)]
@@ -63,8 +66,9 @@ struct Link {
     i_min: f64,
     /// Links from the top of the tree down to this one, inclusive.
     path: Vec<usize>,
-    /// Where the rapier multibody keeps this hinge: its joint and degree of freedom.
-    joint: MultibodyJointHandle,
+    /// Where rapier keeps this hinge: its multibody (an index into `Tree::multibodies`) and degree of
+    /// freedom there.
+    multibody: usize,
     dof: usize,
 }
 
@@ -92,32 +96,40 @@ pub(super) type Blowup = (usize, String);
 #[derive(Debug, Clone)]
 pub(super) struct Tree {
     links: Vec<Link>,
+    /// One joint of each rapier multibody, and the links in that multibody.
+    multibodies: Vec<(MultibodyJointHandle, Vec<usize>)>,
     kin: Vec<Kin>,
+    /// Hinge angles (unwrapped, rad) and velocities (rad/s), per link: the world's state while it is a tree.
     q: Vec<f64>,
     qd: Vec<f64>,
     /// The angles the rapier multibody was last set to.
     q_synced: Vec<f64>,
-    // Scratch, n x n row-major.
-    m: Vec<f64>,
-    chol: Vec<f64>,
+    /// This frame's hinge forces, per link ([`Tree::set_forces`]).
+    forces: Vec<HingeForces>,
+    /// The step's joint-space mass matrix, with the drag's damping.
+    m: DMatrix<f64>,
+    /// `M + h C + h^2 K`, factored; its storage is reused from step to step.
+    chol: Option<Cholesky<f64, Dyn>>,
     /// The generalized forces of gravity, drag and the velocity products, and the step's velocity change.
-    f: Vec<f64>,
-    dqd: Vec<f64>,
+    f: DVector<f64>,
+    dqd: DVector<f64>,
     /// Motors held at their torque limit this step: the torque they give.
     clamped: Vec<Option<f64>>,
-    forces: Vec<HingeForces>,
+    /// The limit step's scratch: the velocity change before it, and `A^-1` of each active hinge's unit.
+    free_dqd: DVector<f64>,
+    limit_columns: DMatrix<f64>,
     /// One body's Jacobian columns along its path: linear part, axis, inertia times axis.
     columns: Vec<(Vector, Vector, Vector)>,
 }
 
 impl Tree {
     /// The tree of a world, or `None` unless every tile is a fixed root or a multibody link under one.
-    /// `tree` is the kinematic tree's steps in BFS order as `(parent tile, child tile, hinge)`.
+    /// `tree` is the kinematic tree's steps in BFS order. It starts at the hinges' angles, at rest.
     pub(super) fn new(
         bodies: &RigidBodySet,
         multibody_joints: &MultibodyJointSet,
         tile_body: &[RigidBodyHandle],
-        tree: &[(usize, usize, usize)],
+        tree: &[TreeStep],
         hinges: &[super::HingeJoint],
     ) -> Option<Self> {
         let n_tiles = tile_body.len();
@@ -139,7 +151,15 @@ impl Tree {
             }
         }
         let mut links: Vec<Link> = Vec::with_capacity(tree.len());
-        for &(parent, child, h) in tree {
+        // A root tile's children are the tops of its multibody.
+        let mut multibodies: Vec<(MultibodyJointHandle, Vec<usize>)> = Vec::new();
+        let mut multibody_of_root: Vec<Option<usize>> = vec![None; n_tiles];
+        for &TreeStep {
+            parent,
+            child,
+            hinge: h,
+        } in tree
+        {
             let hinge = &hinges[h];
             let super::JointRef::Multibody(joint) = hinge.joint else {
                 return None;
@@ -150,11 +170,18 @@ impl Tree {
             }
             let (mb, link_id) = multibody_joints.get(joint)?;
             let dof = mb.link(link_id)?.assembly_id();
-            let (parent_link, root_kin) = match (link_of_tile[parent], root_of_tile[parent]) {
-                (Some(l), _) => (Some(l), Kin::default()),
-                (None, Some(r)) => (None, roots[r]),
+            let (parent_link, root_kin, multibody) = match (link_of_tile[parent], root_of_tile[parent]) {
+                (Some(l), _) => (Some(l), Kin::default(), links[l].multibody),
+                (None, Some(r)) => {
+                    let m = *multibody_of_root[parent].get_or_insert_with(|| {
+                        multibodies.push((joint, Vec::new()));
+                        multibodies.len() - 1
+                    });
+                    (None, roots[r], m)
+                }
                 (None, None) => return None,
             };
+            multibodies[multibody].1.push(links.len());
             let mut path = parent_link.map_or_else(Vec::new, |l: usize| links[l].path.clone());
             path.push(links.len());
             let props = &rb.mass_properties().local_mprops;
@@ -173,7 +200,7 @@ impl Tree {
                 local_inertia: props.reconstruct_inertia_matrix(),
                 i_min: principal.x.min(principal.y).min(principal.z),
                 path,
-                joint,
+                multibody,
                 dof,
             });
         }
@@ -187,24 +214,24 @@ impl Tree {
             q_synced: q.clone(),
             q,
             qd: vec![0.0; n],
-            m: vec![0.0; n * n],
-            chol: vec![0.0; n * n],
-            f: vec![0.0; n],
-            dqd: vec![0.0; n],
-            clamped: vec![None; n],
             forces: Vec::with_capacity(n),
+            m: DMatrix::zeros(n, n),
+            chol: None,
+            f: DVector::zeros(n),
+            dqd: DVector::zeros(n),
+            clamped: vec![None; n],
+            free_dqd: DVector::zeros(n),
+            limit_columns: DMatrix::zeros(n, n),
             columns: Vec::with_capacity(n),
             links,
+            multibodies,
         })
     }
 
-    /// Takes the hinge angles (unwrapped) and velocities the world holds now.
-    pub(super) fn load(&mut self, angle: impl Fn(usize) -> f64, velocity: impl Fn(usize) -> f64) {
-        for (i, l) in self.links.iter().enumerate() {
-            self.q[i] = angle(l.hinge);
-            self.qd[i] = velocity(l.hinge);
-        }
-        self.q_synced.clone_from(&self.q);
+    /// Sets the hinge forces of the frame's steps from `hinge` (by hinge index).
+    pub(super) fn set_forces(&mut self, hinge: impl Fn(usize) -> HingeForces) {
+        self.forces.clear();
+        self.forces.extend(self.links.iter().map(|l| hinge(l.hinge)));
     }
 
     /// Poses, velocities and velocity-product accelerations of every link from `q`, `qd`.
@@ -244,12 +271,7 @@ impl Tree {
     }
 
     /// One step of `h` seconds.
-    pub(super) fn step(
-        &mut self,
-        hinge: impl Fn(usize) -> HingeForces,
-        body: &BodyForces,
-        h: f64,
-    ) -> Result<(), Blowup> {
+    pub(super) fn step(&mut self, body: &BodyForces, h: f64) -> Result<(), Blowup> {
         self.kinematics();
         self.check(body.max_speed_m_s)?;
         let n = self.links.len();
@@ -277,23 +299,20 @@ impl Tree {
                 for (b, &m) in l.path.iter().enumerate().skip(a) {
                     let (lin_m, s_m, _) = self.columns[b];
                     let v = m_lin * lin_j.dot(lin_m) + (is_j + s_j * m_ang).dot(s_m);
-                    self.m[j * n + m] += v;
+                    self.m[(j, m)] += v;
                     if m != j {
-                        self.m[m * n + j] += v;
+                        self.m[(m, j)] += v;
                     }
                 }
             }
         }
-        let mut forces = std::mem::take(&mut self.forces);
-        forces.clear();
-        forces.extend(self.links.iter().map(|l| hinge(l.hinge)));
         self.clamped.fill(None);
         // A motor over its torque limit is held at it: each pass holds at least one more, or ends.
         for _ in 0..=n {
-            self.factor(&forces, h)?;
-            self.solve(&forces, h);
+            self.factor(h)?;
+            self.solve(h);
             let mut again = false;
-            for (i, f) in forces.iter().enumerate() {
+            for (i, f) in self.forces.iter().enumerate() {
                 let Some([k, c, target, max]) = f.motor else {
                     continue;
                 };
@@ -311,8 +330,7 @@ impl Tree {
                 break;
             }
         }
-        self.limit(&forces, h);
-        self.forces = forces;
+        self.limit(h);
         for i in 0..n {
             self.qd[i] += self.dqd[i];
             self.q[i] += h * self.qd[i];
@@ -320,64 +338,36 @@ impl Tree {
         Ok(())
     }
 
-    /// Factors `M + h C + h^2 K` into `chol` (its lower Cholesky factor, row-major).
-    fn factor(&mut self, forces: &[HingeForces], h: f64) -> Result<(), Blowup> {
-        let n = self.links.len();
-        self.chol.copy_from_slice(&self.m);
-        for (i, f) in forces.iter().enumerate() {
+    /// Factors `M + h C + h^2 K` into `chol`.
+    fn factor(&mut self, h: f64) -> Result<(), Blowup> {
+        let mut a = match self.chol.take() {
+            Some(chol) => chol.unpack_dirty(),
+            None => self.m.clone(),
+        };
+        a.copy_from(&self.m);
+        for (i, f) in self.forces.iter().enumerate() {
             let (mut k, mut c) = (f.stiffness, f.damping);
             if let (Some([km, cm, _, _]), None) = (f.motor, self.clamped[i]) {
                 k += km;
                 c += cm;
             }
-            self.chol[i * n + i] += h * c + h * h * k;
+            a[(i, i)] += h * c + h * h * k;
         }
-        for j in 0..n {
-            let row_j = j * n;
-            let mut d = self.chol[row_j + j];
-            for k in 0..j {
-                d -= self.chol[row_j + k] * self.chol[row_j + k];
-            }
-            if !(d > 0.0 && d.is_finite()) {
-                let what = "or another made the tree's mass matrix indefinite".to_string();
-                return Err((self.links[j].tile, what));
-            }
-            let d = d.sqrt();
-            self.chol[row_j + j] = d;
-            for i in j + 1..n {
-                let row_i = i * n;
-                let mut v = self.chol[row_i + j];
-                for k in 0..j {
-                    v -= self.chol[row_i + k] * self.chol[row_j + k];
-                }
-                self.chol[row_i + j] = v / d;
-            }
-        }
-        Ok(())
-    }
-
-    /// Solves `chol chol^T x = x` in place.
-    fn substitute(&self, x: &mut [f64]) {
-        let n = self.links.len();
-        for i in 0..n {
-            let row = &self.chol[i * n..i * n + i];
-            let v = x[i] - row.iter().zip(&x[..i]).map(|(l, y)| l * y).sum::<f64>();
-            x[i] = v / self.chol[i * n + i];
-        }
-        for i in (0..n).rev() {
-            let mut v = x[i];
-            for (k, y) in x.iter().enumerate().skip(i + 1) {
-                v -= self.chol[k * n + i] * y;
-            }
-            x[i] = v / self.chol[i * n + i];
+        let finite = a.iter().all(|v| v.is_finite());
+        self.chol = finite.then(|| Cholesky::new(a)).flatten();
+        match self.chol {
+            Some(_) => Ok(()),
+            None => Err((
+                self.links.first().map_or(0, |l| l.tile),
+                "or another made the tree's mass matrix indefinite".into(),
+            )),
         }
     }
 
     /// `dqd` becomes the step's velocity change, `(M + h C + h^2 K)^-1 h (f + tau)`, with the hinge
     /// torques `tau` of springs, damping, motors and commands at the end of the step.
-    fn solve(&mut self, forces: &[HingeForces], h: f64) {
-        let mut x = std::mem::take(&mut self.dqd);
-        for (i, f) in forces.iter().enumerate() {
+    fn solve(&mut self, h: f64) {
+        for (i, f) in self.forces.iter().enumerate() {
             let (q, qd) = (self.q[i], self.qd[i]);
             let mut tau = f.torque - f.stiffness * (q + h * qd - f.rest) - f.damping * qd;
             match (f.motor, self.clamped[i]) {
@@ -385,69 +375,61 @@ impl Tree {
                 (Some([k, c, target, _]), None) => tau -= k * (q + h * qd - target) + c * qd,
                 (None, None) => {}
             }
-            x[i] = h * (self.f[i] + tau);
+            self.dqd[i] = h * (self.f[i] + tau);
         }
-        self.substitute(&mut x);
-        self.dqd = x;
+        if let Some(chol) = &self.chol {
+            chol.solve_mut(&mut self.dqd);
+        }
     }
 
     /// Stops every hinge that the step would carry past a limit on that limit, by impulses on those
     /// hinges alone that push it back (an active set on the factored matrix).
-    fn limit(&mut self, forces: &[HingeForces], h: f64) {
-        let n = self.links.len();
-        let crosses = |i: usize, dqd: f64| {
-            let next = self.q[i] + h * (self.qd[i] + dqd);
-            next > forces[i].limits[1] || next < forces[i].limits[0]
+    fn limit(&mut self, h: f64) {
+        let Some(chol) = &self.chol else {
+            return;
         };
-        if !(0..n).any(|i| crosses(i, self.dqd[i])) {
+        let n = self.links.len();
+        let (q, qd, forces) = (&self.q, &self.qd, &self.forces);
+        let outside = |i: usize, dqd: &DVector<f64>| {
+            let next = q[i] + h * (qd[i] + dqd[i]);
+            let [lo, hi] = forces[i].limits;
+            (next > hi).then_some(hi).or((next < lo).then_some(lo))
+        };
+        if !(0..n).any(|i| outside(i, &self.dqd).is_some()) {
             return;
         }
-        let free = self.dqd.clone();
+        self.free_dqd.copy_from(&self.dqd);
         let mut active: Vec<(usize, f64)> = Vec::new();
-        let mut columns: Vec<Vec<f64>> = Vec::new();
-        for _ in 0..n {
-            let mut grew = false;
+        loop {
+            let before = active.len();
             for i in 0..n {
-                let [lo, hi] = forces[i].limits;
-                let next = self.q[i] + h * (self.qd[i] + self.dqd[i]);
-                let bound = if next > hi {
-                    hi
-                } else if next < lo {
-                    lo
-                } else {
-                    continue;
-                };
-                if !active.iter().any(|&(j, _)| j == i) {
-                    active.push((i, bound));
-                    let mut e = vec![0.0; n];
-                    e[i] = 1.0;
-                    self.substitute(&mut e);
-                    columns.push(e);
-                    grew = true;
+                if let Some(bound) = outside(i, &self.dqd) {
+                    if !active.iter().any(|&(j, _)| j == i) {
+                        // Column b of `limit_columns`: A^-1 e_i for the b-th active hinge i.
+                        let mut column = self.limit_columns.column_mut(active.len());
+                        column.fill(0.0);
+                        column[i] = 1.0;
+                        chol.solve_mut(&mut column);
+                        active.push((i, bound));
+                    }
                 }
             }
-            if !grew {
+            if active.len() == before {
                 return;
             }
             // Impulses on the active hinges that put each on its limit: S lambda = r, S = E^T A^-1 E.
             let m = active.len();
-            let mut s = vec![0.0; m * m];
-            let mut r = vec![0.0; m];
-            for (a, &(i, bound)) in active.iter().enumerate() {
-                for (b, col) in columns.iter().enumerate() {
-                    s[a * m + b] = col[i];
-                }
-                r[a] = (bound - self.q[i]) / h - self.qd[i] - free[i];
-            }
-            let Some(lambda) = solve_dense(&mut s, &mut r, m) else {
+            let columns = self.limit_columns.columns(0, m);
+            let s = DMatrix::from_fn(m, m, |a, b| columns[(active[a].0, b)]);
+            let r = DVector::from_fn(m, |a, _| {
+                let (i, bound) = active[a];
+                (bound - q[i]) / h - qd[i] - self.free_dqd[i]
+            });
+            let Some(lambda) = s.lu().solve(&r) else {
                 return;
             };
-            self.dqd.clone_from(&free);
-            for (col, l) in columns.iter().zip(&lambda) {
-                for (d, c) in self.dqd.iter_mut().zip(col) {
-                    *d += c * l;
-                }
-            }
+            self.dqd.copy_from(&self.free_dqd);
+            self.dqd.gemv(1.0, &columns, &lambda, 1.0);
         }
     }
 
@@ -477,29 +459,21 @@ impl Tree {
     ) -> Result<(), Blowup> {
         self.kinematics();
         self.check(max_speed_m_s)?;
-        let mut multibodies: Vec<MultibodyJointHandle> = Vec::new();
-        for (i, l) in self.links.iter().enumerate() {
-            let Some((mb, _)) = multibody_joints.get_mut(l.joint) else {
+        for (joint, links) in &self.multibodies {
+            let Some((mb, _)) = multibody_joints.get_mut(*joint) else {
                 continue;
             };
             let mut disp = vec![0.0; mb.ndofs()];
-            disp[l.dof] = self.q[i] - self.q_synced[i];
-            mb.apply_displacements(&disp);
-            mb.generalized_velocity_mut()[l.dof] = self.qd[i];
-            if !multibodies
-                .iter()
-                .any(|&m| same_multibody(multibody_joints, m, l.joint))
-            {
-                multibodies.push(l.joint);
+            for &i in links {
+                let dof = self.links[i].dof;
+                disp[dof] = self.q[i] - self.q_synced[i];
+                mb.generalized_velocity_mut()[dof] = self.qd[i];
             }
+            mb.apply_displacements(&disp);
+            mb.forward_kinematics(bodies, false);
+            mb.update_rigid_bodies(bodies, true);
         }
         self.q_synced.clone_from(&self.q);
-        for &joint in &multibodies {
-            if let Some((mb, _)) = multibody_joints.get_mut(joint) {
-                mb.forward_kinematics(bodies, false);
-                mb.update_rigid_bodies(bodies, true);
-            }
-        }
         for (l, k) in self.links.iter().zip(&self.kin) {
             if let Some(rb) = bodies.get_mut(tile_body[l.tile]) {
                 debug_assert!(
@@ -515,45 +489,4 @@ impl Tree {
         }
         Ok(())
     }
-}
-
-/// Whether two joints belong to the same rapier multibody.
-fn same_multibody(set: &MultibodyJointSet, a: MultibodyJointHandle, b: MultibodyJointHandle) -> bool {
-    match (set.get(a), set.get(b)) {
-        (Some((ma, _)), Some((mb, _))) => std::ptr::eq(ma, mb),
-        _ => false,
-    }
-}
-
-/// Solves the small dense system `s x = r` (`m x m`, row-major) by Gaussian elimination with partial
-/// pivoting; `None` if it is singular.
-fn solve_dense(s: &mut [f64], r: &mut [f64], m: usize) -> Option<Vec<f64>> {
-    for c in 0..m {
-        let p = (c..m).max_by(|&a, &b| s[a * m + c].abs().total_cmp(&s[b * m + c].abs()))?;
-        if s[p * m + c].abs() < 1e-300 {
-            return None;
-        }
-        if p != c {
-            for k in 0..m {
-                s.swap(c * m + k, p * m + k);
-            }
-            r.swap(c, p);
-        }
-        for row in c + 1..m {
-            let f = s[row * m + c] / s[c * m + c];
-            for k in c..m {
-                s[row * m + k] -= f * s[c * m + k];
-            }
-            r[row] -= f * r[c];
-        }
-    }
-    let mut x = vec![0.0; m];
-    for c in (0..m).rev() {
-        let mut v = r[c];
-        for k in c + 1..m {
-            v -= s[c * m + k] * x[k];
-        }
-        x[c] = v / s[c * m + c];
-    }
-    Some(x)
 }
